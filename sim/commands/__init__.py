@@ -1,0 +1,1 @@
+"""One module a ``combined-control`` verb (see :mod:`sim.cli`)."""

@@ -1,0 +1,38 @@
+"""Robot files and the symbolic model: SymPy closed forms and CasADi graphs from one chain."""
+
+from .errors import (
+    CombinedControlError,
+    CompilerError,
+    DivergenceError,
+    GainError,
+    GeneratedCodeMismatchError,
+    RobotFileError,
+    ScenarioError,
+    SingularityError,
+    StateError,
+    WeightError,
+)
+from .model import SymbolicModel, derive
+from .robot import MAX_LINKS, Link, Platform, RobotSpec, load_robot, robot_from_dict, shipped_robots
+
+__all__ = [
+    "CombinedControlError",
+    "CompilerError",
+    "DivergenceError",
+    "GainError",
+    "GeneratedCodeMismatchError",
+    "Link",
+    "MAX_LINKS",
+    "Platform",
+    "RobotFileError",
+    "RobotSpec",
+    "ScenarioError",
+    "SingularityError",
+    "StateError",
+    "SymbolicModel",
+    "WeightError",
+    "derive",
+    "load_robot",
+    "robot_from_dict",
+    "shipped_robots",
+]

@@ -1,0 +1,68 @@
+"""The toolkit's exceptions: one root, each subclass also the matching builtin.
+
+Callers may catch :class:`CombinedControlError` for everything the toolkit raises on
+purpose, or the builtin (``ValueError``, ``RuntimeError``, ...) they already handle.
+"""
+
+from __future__ import annotations
+
+__all__ = [
+    "CombinedControlError",
+    "RobotFileError",
+    "StateError",
+    "GeneratedCodeMismatchError",
+    "CompilerError",
+    "WeightError",
+    "SingularityError",
+    "GainError",
+    "ScenarioError",
+    "DivergenceError",
+]
+
+
+class CombinedControlError(Exception):
+    """Root of every error the toolkit raises on purpose."""
+
+
+class RobotFileError(CombinedControlError, ValueError):
+    """A robot file is missing, malformed, or breaks a rule of the robot-file contract."""
+
+
+class StateError(CombinedControlError, ValueError):
+    """A state (q, dq, ...) passed to a model function has the wrong shape, type or values."""
+
+
+class GeneratedCodeMismatchError(CombinedControlError, RuntimeError):
+    """Generated code does not belong to the robot file it is being loaded for."""
+
+
+class CompilerError(CombinedControlError, RuntimeError):
+    """The C compiler is missing or failed on generated code."""
+
+
+class WeightError(CombinedControlError, ValueError):
+    """A generalized-inverse weight is not of the required shape or definiteness."""
+
+
+class SingularityError(CombinedControlError, ArithmeticError):
+    """The task Jacobian is (nearly) rank deficient under the chosen weight.
+
+    Attributes:
+        condition_number: the condition number of J W⁻¹ Jᵀ that triggered the error.
+    """
+
+    def __init__(self, message: str, condition_number: float) -> None:
+        super().__init__(message)
+        self.condition_number = condition_number
+
+
+class GainError(CombinedControlError, ValueError):
+    """A controller gain is negative, of the wrong shape, or outside a stability bound."""
+
+
+class ScenarioError(CombinedControlError, ValueError):
+    """An unknown scenario or controller name, or an option out of its range."""
+
+
+class DivergenceError(CombinedControlError, RuntimeError):
+    """A simulation diverged (NaN, simulator warning, or time that stopped advancing)."""

@@ -1,0 +1,187 @@
+"""The symbolic model of a robot file, whole and partitioned as in Eq. 2.
+
+.. math::
+
+    \\begin{bmatrix} H_v & H_{vt} \\\\ H_{tv} & H_t \\end{bmatrix}
+    \\begin{bmatrix} \\ddot q_v \\\\ \\ddot q_t \\end{bmatrix}
+    + \\begin{bmatrix} C_v & C_{vt} \\\\ C_{tv} & C_t \\end{bmatrix}
+    \\begin{bmatrix} \\dot q_v \\\\ \\dot q_t \\end{bmatrix}
+    + \\begin{bmatrix} g_v \\\\ g_t \\end{bmatrix}
+    = \\begin{bmatrix} \\tau_v \\\\ \\tau_t \\end{bmatrix}
+
+The velocity block ``v`` is the platform (x, y, yaw), the torque block ``t`` the arm.
+"""
+
+from __future__ import annotations
+
+import functools
+from dataclasses import dataclass
+from typing import Any
+
+import casadi as ca
+import sympy as sp
+
+from .backend import backend
+from .lagrangian import Lagrangian, lagrangian
+from .robot import RobotSpec, load_robot
+
+__all__ = ["SymbolicModel", "derive"]
+
+OUTPUTS = ("H", "C", "g", "x", "J", "Jdot", "Hdot")
+
+
+@dataclass(frozen=True)
+class SymbolicModel:
+    """H, C, g, x, J, J̇, Ḣ of a robot as SymPy matrices or CasADi SX, with the Eq. 2 blocks.
+
+    Attributes:
+        spec: the robot.
+        backend: ``"sympy"`` or ``"casadi"``.
+        q, dq: the joint position and speed symbols, as column matrices.
+    """
+
+    spec: RobotSpec
+    backend: str
+    q: Any
+    dq: Any
+    T: Any
+    V: Any
+    H: Any
+    C: Any
+    g: Any
+    x: Any
+    J: Any
+    Jdot: Any
+    Hdot: Any
+
+    @property
+    def n(self) -> int:
+        return self.spec.n
+
+    @property
+    def nv(self) -> int:
+        return self.spec.nv
+
+    @property
+    def nt(self) -> int:
+        return self.spec.nt
+
+    @property
+    def m(self) -> int:
+        return self.spec.m
+
+    def _block(self, M: Any, rows: str, cols: str) -> Any:
+        nv, n = self.nv, self.n
+        r = slice(0, nv) if rows == "v" else slice(nv, n)
+        c = slice(0, nv) if cols == "v" else slice(nv, n) if cols == "t" else slice(0, M.shape[1])
+        return M[r, c]
+
+    # Eq. 2 blocks, named as in the paper.
+    @property
+    def H_v(self) -> Any:
+        return self._block(self.H, "v", "v")
+
+    @property
+    def H_vt(self) -> Any:
+        return self._block(self.H, "v", "t")
+
+    @property
+    def H_tv(self) -> Any:
+        return self._block(self.H, "t", "v")
+
+    @property
+    def H_t(self) -> Any:
+        return self._block(self.H, "t", "t")
+
+    @property
+    def C_v(self) -> Any:
+        return self._block(self.C, "v", "v")
+
+    @property
+    def C_vt(self) -> Any:
+        return self._block(self.C, "v", "t")
+
+    @property
+    def C_tv(self) -> Any:
+        return self._block(self.C, "t", "v")
+
+    @property
+    def C_t(self) -> Any:
+        return self._block(self.C, "t", "t")
+
+    @property
+    def g_v(self) -> Any:
+        return self.g[0 : self.nv, 0]
+
+    @property
+    def g_t(self) -> Any:
+        return self.g[self.nv : self.n, 0]
+
+    @property
+    def J_v(self) -> Any:
+        return self.J[:, 0 : self.nv]
+
+    @property
+    def J_t(self) -> Any:
+        return self.J[:, self.nv : self.n]
+
+    def blocks(self) -> dict[str, Any]:
+        """Every named block of Eq. 2 and of J = [J_v | J_t]."""
+        names = ["H_v", "H_vt", "H_tv", "H_t", "C_v", "C_vt", "C_tv", "C_t", "g_v", "g_t", "J_v", "J_t"]
+        return {name: getattr(self, name) for name in names}
+
+    def casadi_function(self, name: str) -> ca.Function:
+        """A CasADi Function of (q) or (q, dq) for one of H, C, g, x, J, Jdot, Hdot."""
+        if self.backend != "casadi":
+            raise ValueError("casadi_function needs the model derived with backend='casadi'")
+        expr = getattr(self, name)
+        inputs = [self.q] if name in ("H", "g", "x", "J") else [self.q, self.dq]
+        names = ["q"] if len(inputs) == 1 else ["q", "dq"]
+        return ca.Function(name, inputs, [expr], names, [name])
+
+
+def _assemble(spec: RobotSpec, name: str) -> SymbolicModel:
+    b = backend(name)
+    q = b.symbols(spec.joint_names)
+    dq = b.symbols([f"d{j}" for j in spec.joint_names])
+    lg: Lagrangian = lagrangian(spec, q, dq, b)
+    return SymbolicModel(
+        spec=spec,
+        backend=name,
+        q=b.vector(q),
+        dq=b.vector(dq),
+        T=lg.T,
+        V=lg.V,
+        H=b.matrix(lg.H),
+        C=b.matrix(lg.C),
+        g=b.vector(lg.g),
+        x=b.vector(lg.x),
+        J=b.matrix(lg.J),
+        Jdot=b.matrix(lg.Jdot),
+        Hdot=b.matrix(lg.Hdot),
+    )
+
+
+@functools.lru_cache(maxsize=32)
+def _derive_cached(spec: RobotSpec, name: str) -> SymbolicModel:
+    return _assemble(spec, name)
+
+
+def derive(robot: "str | RobotSpec", backend: str = "sympy") -> SymbolicModel:
+    """Derive the Lagrangian model and task kinematics of a robot.
+
+    Args:
+        robot: a shipped robot's name, a robot file's path, or a :class:`RobotSpec`.
+        backend: ``"sympy"`` for exact closed forms (rational parameters, no simplification;
+            use :func:`sympy.cse` or simplify single entries for display), ``"casadi"`` for SX
+            graphs that code is generated from.
+    """
+    if backend not in ("sympy", "casadi"):
+        raise ValueError(f"unknown backend {backend!r}; use 'sympy' or 'casadi'")
+    spec = load_robot(robot)
+    return _derive_cached(spec, backend)
+
+
+def simplify_entry(expr: sp.Expr) -> sp.Expr:
+    """A readable closed form of one small SymPy entry (trigsimp; slow on large entries)."""
+    return sp.trigsimp(sp.expand_trig(sp.expand(expr)))
