@@ -1,0 +1,32 @@
+"""``combined-control derive``: derive, generate and compile a robot's model."""
+
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+
+HELP = "derive the model of a robot file, generate C and NumPy code, compile; print what was written"
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--robot", default="paper", help="a shipped robot's name or a robot file's path (default: paper)")
+    p.add_argument("--out", type=Path, help="folder for the generated files (default: the cache, or the committed folder of a shipped robot)")
+
+
+def run(args: argparse.Namespace) -> int:
+    from numeric import build
+    from numeric.derive_all import derive_all
+    from symbolic.robot import load_robot
+
+    spec = load_robot(args.robot)
+    out = args.out or build.generated_dir_for(spec)
+    start = time.perf_counter()
+    result = derive_all(spec, out)
+    elapsed = time.perf_counter() - start
+    print(f"robot {spec.name!r} ({spec.source}), n={spec.n} (nv={spec.nv}, nt={spec.nt}), m={spec.m}")
+    print(f"content hash {spec.content_hash}")
+    for label, path in (("C source", result.c_file), ("NumPy module", result.py_file), ("shared library", result.so_file)):
+        print(f"  {label:15s} {path}")
+    print(f"derived, generated and compiled in {elapsed:.2f} s")
+    return 0

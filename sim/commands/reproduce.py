@@ -1,0 +1,17 @@
+"""``combined-control reproduce``: not yet built (see the open issues)."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+HELP = "reproduce (not yet built)"
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    pass
+
+
+def run(args: argparse.Namespace) -> int:
+    print("combined-control reproduce: not yet built", file=sys.stderr)
+    return 3
