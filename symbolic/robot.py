@@ -122,7 +122,7 @@ class RobotSpec:
     platform: Platform
     arm: tuple[Link, ...]
     gravity: tuple[float, float, float] = DEFAULT_GRAVITY
-    source: str = "<dict>"
+    source: str = field(default="<dict>", compare=False)
     description: str = ""
     assumptions: Mapping[str, str] = field(default_factory=dict, hash=False, compare=False)
 
