@@ -1,0 +1,110 @@
+"""Generated code is golden: regenerated, it must be byte-identical to what is committed.
+
+Set ``CC_UPDATE_GOLDEN=1`` to rewrite the committed files instead of comparing (then review
+the diff and commit it).
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from numeric import build, load_model
+from numeric.derive_all import derive_all
+from symbolic import GeneratedCodeMismatchError, load_robot, robot_from_dict, shipped_robots
+from symbolic.codegen import read_banner_hash
+
+
+@pytest.mark.parametrize("name", shipped_robots())
+def test_committed_generated_code_is_what_the_generator_writes_today(tmp_path, name):
+    spec = load_robot(name)
+    committed = build.GENERATED_DIR / name
+    result = derive_all(spec, tmp_path, so_file=tmp_path / "model.so")
+    for fresh in (result.c_file, result.py_file):
+        target = committed / fresh.name
+        if os.environ.get("CC_UPDATE_GOLDEN") == "1":
+            shutil.copyfile(fresh, target)
+            continue
+        assert target.exists(), f"{target} is not committed; run `combined-control derive --robot {name}`"
+        assert fresh.read_bytes() == target.read_bytes(), (
+            f"{target} differs from a fresh generation; regenerate with `combined-control derive --robot {name}` "
+            "(or CC_UPDATE_GOLDEN=1) and review the diff"
+        )
+
+
+@pytest.mark.parametrize("name", shipped_robots())
+def test_generated_files_carry_a_banner_with_the_robot_hash(name):
+    spec = load_robot(name)
+    for f in (build.C_FILE, build.PY_FILE):
+        text = (build.GENERATED_DIR / name / f).read_text()
+        assert "Do not edit" in text[:1000]
+        assert read_banner_hash(text) == spec.content_hash
+
+
+def _fake_shipped(tmp_path: Path, monkeypatch: pytest.MonkeyPatch, physics_change: bool) -> str:
+    """A shipped-robot layout in tmp: the paper's file (maybe edited) and its committed code."""
+    robots, generated = tmp_path / "robots", tmp_path / "generated"
+    robots.mkdir()
+    shutil.copytree(build.GENERATED_DIR / "paper", generated / "paper")
+    d = load_robot("paper").to_dict()
+    if physics_change:
+        d["arm"][0]["mass"] = 1.0
+    (robots / "paper.toml").write_text(robot_from_dict(d).to_toml())
+    monkeypatch.setattr(build, "ROBOTS_DIR", robots)
+    monkeypatch.setattr(build, "GENERATED_DIR", generated)
+    import symbolic.robot as robot_module
+
+    monkeypatch.setattr(robot_module, "ROBOTS_DIR", robots)
+    return str(robots / "paper.toml")
+
+
+def test_editing_a_shipped_robot_file_without_regenerating_is_an_error(tmp_path, monkeypatch):
+    path = _fake_shipped(tmp_path, monkeypatch, physics_change=True)
+    for backend in ("c", "numpy"):
+        with pytest.raises(GeneratedCodeMismatchError) as info:
+            load_model(path, backend=backend)
+        message = str(info.value)
+        assert "content hash" in message and "combined-control derive" in message
+
+
+def test_an_unchanged_shipped_robot_loads_its_committed_code(tmp_path, monkeypatch):
+    path = _fake_shipped(tmp_path, monkeypatch, physics_change=False)
+    model = load_model(path, backend="numpy")
+    assert model.n == 7
+
+
+def test_a_cached_model_whose_banner_does_not_match_is_refused(tmp_path, monkeypatch):
+    monkeypatch.setenv("COMBINED_CONTROL_CACHE", str(tmp_path / "cache"))
+    d = load_robot("paper").to_dict()
+    d["name"] = "mine"
+    d["arm"][3]["mass"] = 0.07
+    spec = robot_from_dict(d, source=str(tmp_path / "mine.toml"))
+    folder = build.generated_dir_for(spec)
+    assert folder.is_relative_to(tmp_path / "cache")
+    # Someone else's code dropped into this robot's cache folder.
+    folder.mkdir(parents=True)
+    shutil.copyfile(build.GENERATED_DIR / "paper" / build.PY_FILE, folder / build.PY_FILE)
+    with pytest.raises(GeneratedCodeMismatchError, match="content hash"):
+        load_model(spec, backend="numpy")
+
+
+def test_a_new_robot_is_generated_once_into_the_cache_and_reused(tmp_path, monkeypatch):
+    monkeypatch.setenv("COMBINED_CONTROL_CACHE", str(tmp_path / "cache"))
+    d = load_robot("paper").to_dict()
+    d["arm"] = d["arm"][:2]
+    d.pop("assumptions")
+    spec = robot_from_dict(d, source="two-links")
+    model = load_model(spec, backend="c")
+    c_file = build.generated_dir_for(spec) / build.C_FILE
+    stamp = c_file.stat().st_mtime_ns
+    libs = list((tmp_path / "cache" / "lib").glob("*.so"))
+    assert len(libs) == 1
+    again = load_model(spec, backend="c")
+    assert c_file.stat().st_mtime_ns == stamp
+    assert list((tmp_path / "cache" / "lib").glob("*.so")) == libs
+    q = np.linspace(-1, 1, 5)
+    assert np.array_equal(model.H(q), again.H(q))
