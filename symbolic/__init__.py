@@ -12,7 +12,7 @@ from .errors import (
     StateError,
     WeightError,
 )
-from .model import SymbolicModel, derive
+from .model import SymbolicModel, closed_form, derive
 from .robot import MAX_LINKS, Link, Platform, RobotSpec, load_robot, robot_from_dict, shipped_robots
 
 __all__ = [
@@ -31,6 +31,7 @@ __all__ = [
     "StateError",
     "SymbolicModel",
     "WeightError",
+    "closed_form",
     "derive",
     "load_robot",
     "robot_from_dict",

@@ -25,7 +25,7 @@ from .backend import backend
 from .lagrangian import Lagrangian, lagrangian
 from .robot import RobotSpec, load_robot
 
-__all__ = ["SymbolicModel", "derive"]
+__all__ = ["SymbolicModel", "closed_form", "derive"]
 
 OUTPUTS = ("H", "C", "g", "x", "J", "Jdot", "Hdot")
 
@@ -182,6 +182,16 @@ def derive(robot: "str | RobotSpec", backend: str = "sympy") -> SymbolicModel:
     return _derive_cached(spec, backend)
 
 
-def simplify_entry(expr: sp.Expr) -> sp.Expr:
-    """A readable closed form of one small SymPy entry (trigsimp; slow on large entries)."""
-    return sp.trigsimp(sp.expand_trig(sp.expand(expr)))
+def closed_form(expr: sp.Expr) -> sp.Expr:
+    """A readable closed form of a model entry, in milliseconds.
+
+    Every entry of H, C, g, J, J̇ is a polynomial in sines and cosines of the absolute link
+    angles, at most quadratic in them. Expanding and turning products into sums
+    (``fu.TR8``: sin a sin b = (cos(a−b) − cos(a+b))/2, …) leaves the textbook form with the
+    heading cancelled, e.g. ``13*cos(q2)/160 + … + 59/480`` for H[q1, q1]; ``trigsimp`` gets
+    there too but takes 5–20 s an entry. Display only: the generated code keeps the CSE form,
+    which needs fewer sin/cos.
+    """
+    from sympy.simplify.fu import TR8
+
+    return sp.expand(TR8(sp.expand(expr)))

@@ -262,3 +262,20 @@ def test_results_are_fresh_arrays_not_views_of_a_reused_buffer(paper_c):
 def test_lists_of_numbers_are_accepted_as_states(paper_c):
     q = [0.1] * 7
     assert close(paper_c.H(q), paper_c.H(np.full(7, 0.1)))
+
+
+def test_closed_forms_of_the_arm_block_are_the_textbook_two_link_formulas():
+    """For the last two links: H_kk = I + m c², H_jk = I + m (c² + l c cos q), exactly."""
+    from symbolic import closed_form
+
+    sm = derive("paper", "sympy")
+    l3 = sp.Rational(1, 4)
+    m4, c4, I4 = sp.Rational(1, 20), sp.Rational(1, 8), sp.Rational(1, 3840)
+    q4 = sp.Symbol("q4", real=True)
+    assert closed_form(sm.H[6, 6]) == I4 + m4 * c4**2
+    assert sp.expand(closed_form(sm.H[5, 6]) - (I4 + m4 * (c4**2 + l3 * c4 * sp.cos(q4)))) == 0
+    # The heading cancels from every arm entry: a mobile base does not change the arm's inertia.
+    yaw = sp.Symbol("yaw", real=True)
+    for i in range(3, 7):
+        for j in range(3, 7):
+            assert yaw not in closed_form(sm.H[i, j]).free_symbols
