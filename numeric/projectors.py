@@ -1,0 +1,314 @@
+"""The weighted generalized inverse J# (Eq. 5), the null-space projector N (Eq. 6) and Ṅ.
+
+.. math::
+
+    J^\\# = W^{-1}J^T\\left(J W^{-1} J^T\\right)^{-1},\\qquad N = I - J^\\# J
+
+Everything is computed by factorisations and solves, never explicit inverses: B = W⁻¹Jᵀ by the
+weight's own solve (Cholesky of H, of H_t, of the scaled W), then J# = B M⁻¹ with
+M = J W⁻¹ Jᵀ by a solve with the small m × m matrix M.
+
+**Singularity policy.** M is symmetric positive semidefinite; its condition number κ(M) =
+λ_max/λ_min (= κ(J W^{-1/2})²) measures how close J is to losing rank under the weight. A
+solve with M loses about log10 κ digits, so above :data:`MAX_CONDITION` = 1/√ε ≈ 6.7·10⁷
+fewer than half of the 16 digits of J# would be right, and J J# = I would hold only to ~√ε.
+There the default raises :class:`SingularityError` with κ. With ``damping=λ`` the damped
+inverse J#_λ = B (M + λ² I)⁻¹ is used instead (λ in the units of √M); the result reports λ and
+how far J J#_λ is from I, which in exact arithmetic is ‖λ²(M + λ²I)⁻¹‖₂ = λ²/(λ_min(M) + λ²).
+A damped N is no longer a projector (N N ≠ N): that is the price of damping.
+
+**Ṅ.** With B = W⁻¹Jᵀ, M_λ = J B + λ²I and d(W⁻¹)/dt = −W⁻¹ G W⁻¹ (G = Ẇ, see
+:mod:`numeric.weights`):
+
+.. math::
+
+    \\dot B = W^{-1}(\\dot J^T - G B),\\qquad
+    \\dot M = \\dot J B + J \\dot B,\\qquad
+    \\dot J^\\# = (\\dot B - J^\\# \\dot M) M_\\lambda^{-1},\\qquad
+    \\dot N = -(\\dot J^\\# J + J^\\# \\dot J).
+
+(J̇# follows from differentiating J# M_λ = B; λ is constant.) Tests compare it with central
+differences of N along q(t) = q + t q̇.
+
+Every function accepts a single state or a stack (..., n, n) of states, so the controller's
+per-step call and the checks' sweeps share the same code.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any, Callable
+
+import numpy as np
+
+from symbolic.errors import GainError, SingularityError, StateError
+
+from .weights import PLATFORM_JOINTS, Weight, weight_by_name
+
+__all__ = [
+    "MAX_CONDITION",
+    "Projection",
+    "generalized_inverse",
+    "null_space_projector",
+    "null_space_projector_dot",
+    "projection",
+    "project",
+    "condition_number",
+]
+
+Array = np.ndarray
+_EPS = float(np.finfo(float).eps)
+# 1/√ε: beyond it a solve with M keeps fewer than half the digits of J# (see the module docstring).
+MAX_CONDITION = 1.0 / math.sqrt(_EPS)
+
+
+def _T(A: Array) -> Array:
+    return np.swapaxes(A, -1, -2)
+
+
+@dataclass(frozen=True)
+class Projection:
+    """J#, N and Ṅ at one state (or arrays over a stack of states).
+
+    Attributes:
+        Jpinv: (n, m) generalized inverse J# (damped if ``damping`` > 0).
+        N: (n, n) null-space projector I − J#J.
+        Ndot: (n, n) its time derivative, or None when J̇ was not given.
+        condition_number: κ(J W⁻¹ Jᵀ), undamped: how close J is to a singularity.
+        damping: the damping λ applied (0.0 when none).
+        task_error: ‖I − J J#‖₂ in exact arithmetic, λ²/(λ_min(JW⁻¹Jᵀ) + λ²); 0 undamped.
+        weight: the weight's name.
+    """
+
+    Jpinv: Array
+    N: Array
+    Ndot: Array | None
+    condition_number: Any
+    damping: float
+    task_error: Any
+    weight: str
+
+
+def _damping(damping: float | None) -> float:
+    if damping is None:
+        return 0.0
+    if isinstance(damping, bool) or not isinstance(damping, (int, float, np.floating, np.integer)):
+        raise GainError(f"damping must be None or a finite number >= 0, got {damping!r}")
+    lam = float(damping)
+    if not (math.isfinite(lam) and lam >= 0):
+        raise GainError(f"damping must be None or a finite number >= 0, got {damping!r}")
+    return lam
+
+
+def _eig_extremes(M: Array) -> tuple[Array, Array]:
+    """Smallest and largest eigenvalue of symmetric M (closed form for 2 × 2: the common case)."""
+    if M.shape[-1] == 2:
+        a, b, d = M[..., 0, 0], M[..., 0, 1], M[..., 1, 1]
+        mean = 0.5 * (a + d)
+        rad = np.hypot(0.5 * (a - d), b)
+        hi = mean + rad
+        # λ_min = det / λ_max keeps its relative accuracy when λ_min ≪ λ_max (no cancellation).
+        lo = np.where(hi > 0, (a * d - b * b) / np.where(hi > 0, hi, 1.0), mean - rad)
+        return lo, hi
+    lam = np.linalg.eigvalsh(M)
+    return lam[..., 0], lam[..., -1]
+
+
+def condition_number(M: Array) -> Any:
+    """κ = λ_max/λ_min of symmetric positive semidefinite M (inf where λ_min ≤ 0)."""
+    lo, hi = _eig_extremes(M)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        kappa = np.where(lo > 0, hi / np.where(lo > 0, lo, 1.0), np.inf)
+    return float(kappa) if np.ndim(kappa) == 0 else kappa
+
+
+def _inverse_from_B(
+    J: Array, B: Array, lam: float, max_condition: float, label: str
+) -> tuple[Array, Array, Any, Any]:
+    """J# = B (J B + λ²I)⁻¹ with the singularity policy; returns J#, M_λ, κ(M), ‖I − J J#‖₂."""
+    m = J.shape[-2]
+    M = J @ B
+    M = 0.5 * (M + _T(M))  # symmetric in exact arithmetic; make the rounding symmetric too
+    lo, hi = _eig_extremes(M)
+    lam2 = lam * lam
+    if M.ndim == 2:
+        # One state (the controller's step): plain floats, no array machinery.
+        lo, hi = float(lo), float(hi)
+        kappa: Any = hi / lo if lo > 0 else math.inf
+        worst = (hi + lam2) / (lo + lam2) if lo + lam2 > 0 else math.inf
+        err: Any = lam2 / (lo + lam2) if lam else 0.0
+        where = ""
+    else:
+        with np.errstate(divide="ignore", invalid="ignore"):
+            kappa = np.where(lo > 0, hi / np.where(lo > 0, lo, 1.0), np.inf)
+            kappa_d = np.where(lo + lam2 > 0, (hi + lam2) / np.where(lo + lam2 > 0, lo + lam2, 1.0), np.inf)
+            err = lam2 / (lo + lam2) if lam else np.zeros_like(lo)
+        kappa_d = np.where(np.isnan(kappa_d), np.inf, kappa_d)
+        worst = float(np.max(kappa_d))
+        where = f" at state {np.unravel_index(int(np.argmax(kappa_d)), kappa_d.shape)}"
+    if not worst <= max_condition:  # also catches NaN
+        what = f"J W⁻¹ Jᵀ + λ²I (damping λ={lam:g})" if lam else "J W⁻¹ Jᵀ"
+        raise SingularityError(
+            f"{what} under the {label} weight has condition number {worst:.3g}{where}, above the limit "
+            f"{max_condition:.3g}: J is (nearly) singular there. Pass damping=λ > 0 for a damped inverse, "
+            f"or a larger max_condition to accept the lost digits",
+            condition_number=worst,
+        )
+    Md = M + lam2 * np.eye(m) if lam else M
+    Jpinv = _T(np.linalg.solve(Md, _T(B)))
+    return Jpinv, Md, kappa, err
+
+
+def _check_J(J: Array, n: int | None = None) -> None:
+    if not isinstance(J, np.ndarray) or J.ndim < 2:
+        raise StateError(f"J must be an (m, n) array or a stack (..., m, n); got {type(J).__name__} {np.shape(J)}")
+    if n is not None and J.shape[-1] != n:
+        raise StateError(f"J has {J.shape[-1]} columns but the weight is {n} × {n}")
+    if J.shape[-2] > J.shape[-1]:
+        raise StateError(f"J is {J.shape[-2]} × {J.shape[-1]}: a generalized inverse needs m <= n")
+
+
+def generalized_inverse(
+    J: Array, W_inv: Array, damping: float | None = None, max_condition: float = MAX_CONDITION
+) -> Array:
+    """Eq. 5: J# = W⁻¹Jᵀ(JW⁻¹Jᵀ)⁻¹ for an explicit W⁻¹ (damped: (JW⁻¹Jᵀ + λ²I)⁻¹).
+
+    .. math::
+
+        J^\\# = W^{-1}J^T\\left(J W^{-1} J^T\\right)^{-1}
+
+    Args:
+        J: (m, n) task Jacobian (or a stack).
+        W_inv: (n, n) symmetric positive semidefinite W⁻¹ (e.g. ``weight.inverse(H)``).
+        damping: None for the exact inverse; λ >= 0 for the damped one.
+        max_condition: the condition number of J W⁻¹ Jᵀ above which to raise.
+
+    Raises:
+        SingularityError: κ(J W⁻¹ Jᵀ + λ²I) > max_condition; it carries the condition number.
+        GainError: damping negative or not finite.
+    """
+    _check_J(J, W_inv.shape[-1])
+    lam = _damping(damping)
+    B = W_inv @ _T(J)
+    return _inverse_from_B(J, B, lam, max_condition, "given")[0]
+
+
+def null_space_projector(J: Array, Jpinv: Array) -> Array:
+    """Eq. 6: N = I − J#J, the projector onto the null space of J along the range of J#.
+
+    .. math::
+
+        N = I - J^\\# J
+    """
+    n = J.shape[-1]
+    return np.eye(n) - Jpinv @ J
+
+
+def _ndot(J: Array, Jdot: Array, Jpinv: Array, B: Array, Bdot: Array, Md: Array) -> Array:
+    """Ṅ = −(J̇#J + J#J̇) with J̇# = (Ḃ − J#(J̇B + JḂ)) M_λ⁻¹ (module docstring)."""
+    Mdot = Jdot @ B + J @ Bdot
+    Jpinv_dot = _T(np.linalg.solve(Md, _T(Bdot - Jpinv @ Mdot)))
+    return -(Jpinv_dot @ J + Jpinv @ Jdot)
+
+
+def null_space_projector_dot(
+    J: Array,
+    Jdot: Array,
+    Jpinv: Array,
+    W_inv: Array,
+    W_inv_dot: Array,
+    damping: float | None = None,
+) -> Array:
+    """Ṅ from J, J̇, J# and an explicit W⁻¹ with its derivative d(W⁻¹)/dt.
+
+    .. math::
+
+        \\dot N = -(\\dot J^\\# J + J^\\# \\dot J),\\qquad
+        \\dot J^\\# = (\\dot B - J^\\#(\\dot J B + J\\dot B))(J B + \\lambda^2 I)^{-1},\\quad
+        B = W^{-1}J^T,\\ \\dot B = \\tfrac{d}{dt}(W^{-1})J^T + W^{-1}\\dot J^T
+
+    Args:
+        J, Jdot: (m, n) task Jacobian and its time derivative.
+        Jpinv: the (damped) J# that goes with them (same ``damping``).
+        W_inv, W_inv_dot: W⁻¹ and d(W⁻¹)/dt (e.g. ``weight.inverse_dot(H, Hdot)``).
+        damping: the λ J# was computed with (None or 0 for none).
+    """
+    lam = _damping(damping)
+    B = W_inv @ _T(J)
+    Bdot = W_inv_dot @ _T(J) + W_inv @ _T(Jdot)
+    Md = J @ B
+    Md = 0.5 * (Md + _T(Md))
+    if lam:
+        Md = Md + lam * lam * np.eye(J.shape[-2])
+    return _ndot(J, Jdot, Jpinv, B, Bdot, Md)
+
+
+def projection(
+    weight: Weight,
+    H: Array,
+    J: Array,
+    Jdot: Array | None = None,
+    Hdot: Array | None = None,
+    nv: int = PLATFORM_JOINTS,
+    damping: float | None = None,
+    max_condition: float = MAX_CONDITION,
+) -> Projection:
+    """J#, N (and Ṅ when J̇ is given) from model terms already evaluated.
+
+    Args:
+        weight: the generalized-inverse weight.
+        H: (n, n) inertia matrix (or a stack).
+        J: (m, n) task Jacobian.
+        Jdot: (m, n) J̇, for Ṅ; None to skip Ṅ.
+        Hdot: (n, n) Ḣ, needed for Ṅ unless the weight is constant.
+        nv: platform joints (block v).
+        damping: None (raise near a singularity) or λ >= 0 (damped inverse).
+        max_condition: see the module's singularity policy.
+
+    Raises:
+        SingularityError: κ(J W⁻¹ Jᵀ + λ²I) > max_condition.
+        WeightError: the weight is not positive definite at this state.
+    """
+    _check_J(J, H.shape[-1])
+    lam = _damping(damping)
+    solve: Callable[[Array], Array] = weight.factor(H, nv)
+    B = solve(_T(J))
+    Jpinv, Md, kappa, err = _inverse_from_B(J, B, lam, max_condition, weight.name)
+    N = np.eye(J.shape[-1]) - Jpinv @ J
+    Ndot = None
+    if Jdot is not None:
+        if weight.constant:
+            Bdot = solve(_T(Jdot))
+        else:
+            if Hdot is None:
+                raise StateError(f"Ṅ under the {weight.name} weight needs Ḣ: pass Hdot")
+            Bdot = solve(_T(Jdot) - weight.rate(H, Hdot, nv) @ B)
+        Ndot = _ndot(J, Jdot, Jpinv, B, Bdot, Md)
+    return Projection(Jpinv=Jpinv, N=N, Ndot=Ndot, condition_number=kappa, damping=lam, task_error=err, weight=weight.name)
+
+
+def project(
+    model: Any,
+    weight: "Weight | str",
+    q: Any,
+    dq: Any,
+    damping: float | None = None,
+    max_condition: float = MAX_CONDITION,
+) -> Projection:
+    """J#, N and Ṅ of a robot model at (q, q̇): the controllers' per-step call.
+
+    Args:
+        model: a :class:`numeric.NumericModel`.
+        weight: a :class:`~numeric.weights.Weight` or a weight's name.
+        q, dq: joint positions and speeds, 1-D arrays of n floats.
+        damping: None (raise :class:`SingularityError` near a singularity) or λ >= 0.
+        max_condition: see the module's singularity policy.
+    """
+    if not isinstance(weight, Weight):
+        weight = weight_by_name(weight)
+    H = model.H(q)
+    J = model.J(q)
+    Jdot = model.Jdot(q, dq)
+    Hdot = None if weight.constant else model.Hdot(q, dq)
+    return projection(weight, H, J, Jdot, Hdot, model.nv, damping, max_condition)
