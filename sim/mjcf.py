@@ -182,8 +182,10 @@ def mjcf_xml(
             "regenerate rather than edit "
         )
     )
-    # Explicit inertials only: the drawing geoms must not add mass. Radians, as in the file.
-    ET.SubElement(root, "compiler", angle="radian", inertiafromgeom="false", autolimits="true")
+    # Every robot body has an explicit <inertial>, which "auto" uses and the drawing geoms
+    # never add to; bodies that scenarios add without one still get mass from their geoms.
+    # Radians, as in the robot file.
+    ET.SubElement(root, "compiler", angle="radian", inertiafromgeom="auto", autolimits="true")
     # implicitfast integrates joint damping and actuator velocity gains (the platform's stiff
     # velocity servos) implicitly, so they stay stable at a 1 ms step where Euler would need a
     # far smaller one; it drops only the Coriolis part of the velocity derivative, which keeps
@@ -262,10 +264,25 @@ def mjcf_xml(
 
 
 def build_model(robot: "RobotSpec | str", **kw: Any) -> "mujoco.MjModel":
-    """Compile :func:`mjcf_xml` (same keywords) into a ``mujoco.MjModel``."""
+    """Compile :func:`mjcf_xml` (same keywords) into a ``mujoco.MjModel``.
+
+    Compile through this function rather than from the XML text: MuJoCo's compiler takes an
+    inertial frame within 1e-6 m of its body frame to be the body frame itself
+    (``body_sameframe``) and then ignores ``ipos``, so a link whose ``com`` is, say, 1e-7 m
+    would lose its offset. Here every link body whose ``com`` is not exactly 0 is marked as
+    sharing only the body's orientation, so its ``ipos`` is always used and the plant is
+    exactly the robot file.
+    """
     import mujoco
 
-    return mujoco.MjModel.from_xml_string(mjcf_xml(robot, **kw))
+    spec = load_robot(robot)
+    model = mujoco.MjModel.from_xml_string(mjcf_xml(spec, **kw))
+    for i in range(1, spec.nt + 1):
+        b = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, f"link{i}")
+        if model.body_ipos[b].any():
+            # The inertial frame's axes are the body's (diaginertia, no iquat); only its origin differs.
+            model.body_sameframe[b] = mujoco.mjtSameFrame.mjSAMEFRAME_BODYROT
+    return model
 
 
 def _robot_addresses(model: "mujoco.MjModel") -> tuple[NDArray[np.intp], NDArray[np.intp]]:
