@@ -134,6 +134,23 @@ class PinocchioOracle:
         q, dq = _state(q, self.n, "q"), _state(dq, self.n, "dq")
         return np.array(self._pin.computeCoriolisMatrix(self.model, self.data, q, dq), copy=True)
 
+    def Hdot(self, q: ArrayLike, dq: ArrayLike) -> Array:
+        """Ḣ = C + Cᵀ, which holds for every factorisation C with Ḣ − 2C skew-symmetric.
+
+        .. math:: \\dot H = C + C^T \\iff (\\dot H - 2C) + (\\dot H - 2C)^T = 0
+        """
+        C = self.C(q, dq)
+        return C + C.T
+
+    def Jdot(self, q: ArrayLike, dq: ArrayLike) -> Array:
+        """(2, n) time derivative of the tool Jacobian (``getFrameJacobianTimeVariation``)."""
+        pin, model, data = self._pin, self.model, self.data
+        q, dq = _state(q, self.n, "q"), _state(dq, self.n, "dq")
+        pin.computeJointJacobiansTimeVariation(model, data, q, dq)
+        pin.updateFramePlacements(model, data)
+        dJ = pin.getFrameJacobianTimeVariation(model, data, self.tool, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
+        return np.array(dJ[:2], copy=True)
+
 
 class MujocoOracle:
     """H, C q̇, g, x, J, J̇ q̇ of a robot from MuJoCo, on the conservative MJCF of :mod:`sim.mjcf`.
@@ -181,6 +198,16 @@ class MujocoOracle:
         x = data.site_xpos[self.tool, :2].copy()
         jacp = np.zeros((3, n))
         mj.mj_jacSite(model, data, jacp, None, self.tool)
-        jacp_dot = np.zeros((3, n))
-        mj.mj_jacDot(model, data, jacp_dot, None, data.site_xpos[self.tool], int(model.site_bodyid[self.tool]))
-        return ModelTerms(H=H, Cdq=Cdq, g=g, x=x, J=jacp[:2].copy(), Jdotdq=jacp_dot[:2] @ dq)
+        return ModelTerms(H=H, Cdq=Cdq, g=g, x=x, J=jacp[:2].copy(), Jdotdq=self._jac_dot() @ dq)
+
+    def Jdot(self, q: ArrayLike, dq: ArrayLike) -> Array:
+        """(2, n) time derivative of the tool Jacobian (``mj_jacDot``)."""
+        self._forward(_state(q, self.n, "q"), _state(dq, self.n, "dq"))
+        return self._jac_dot()
+
+    def _jac_dot(self) -> Array:
+        # mj_jacDot reads the body velocities (cvel) that mj_forward left at the current qvel.
+        mj, model, data = self._mj, self.model, self.data
+        out = np.zeros((3, self.n))
+        mj.mj_jacDot(model, data, out, None, data.site_xpos[self.tool], int(model.site_bodyid[self.tool]))
+        return out[:2].copy()
