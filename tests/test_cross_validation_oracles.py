@@ -268,10 +268,18 @@ def _check_random_robot(spec: RobotSpec, seed: int, impls: dict[str, Terms], sta
         assert_all_agree(spec, impls, q, dq)
 
 
-@settings(max_examples=20, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+# Deriving an 8-link robot costs ~0.35 s, so the default run draws 15 robots, the slow run 300.
+@settings(max_examples=15, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(spec=robot_specs(), seed=st.integers(0, 2**32 - 1))
 def test_casadi_pinocchio_and_mujoco_agree_for_random_robot_files(spec: RobotSpec, seed: int) -> None:
     _check_random_robot(spec, seed, oracle_impls(spec), states=20)
+
+
+@pytest.mark.slow
+@settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(spec=robot_specs(), seed=st.integers(0, 2**32 - 1))
+def test_casadi_pinocchio_and_mujoco_agree_for_300_random_robot_files(spec: RobotSpec, seed: int) -> None:
+    _check_random_robot(spec, seed, oracle_impls(spec), states=30)
 
 
 @settings(max_examples=15, deadline=None, suppress_health_check=[HealthCheck.too_slow])
@@ -294,7 +302,7 @@ def _generated_impls(spec: RobotSpec) -> dict[str, Terms]:
 
 # Generating and compiling code costs ~0.3 s for one link and ~8 s for eight, so the default
 # run draws a few small robots and the slow run the whole range.
-@settings(max_examples=4, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=3, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(spec=robot_specs(max_links=3), seed=st.integers(0, 2**32 - 1))
 def test_generated_code_agrees_with_the_oracles_for_small_random_robot_files(
     spec: RobotSpec, seed: int
