@@ -1,0 +1,219 @@
+"""The control laws of Section 2.2 and 4.1 as pure array functions, and their gains.
+
+* the task-space law (Eq. 7) and the null-space law (Eq. 8),
+* the control acceleration that combines them through J# and N (Eq. 4),
+* the kinematic velocity law of the velocity controller (Eq. 23).
+
+Everything here takes the model's values (x, J q̇, J#, N, Ṅ) already evaluated, so the
+same laws serve the torque, combined and velocity controllers, the tests and the generated
+code's cross-validation. The functions check the shapes of what they are given (cheap) but
+not finiteness (the model entry points do that).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any, NamedTuple
+
+import numpy as np
+from numpy.typing import NDArray
+
+from symbolic.errors import GainError, StateError
+
+__all__ = [
+    "Gains",
+    "Reference",
+    "control_acceleration",
+    "null_space_law",
+    "task_law",
+    "velocity_law",
+]
+
+Array = NDArray[np.float64]
+_F64 = np.dtype(np.float64)
+# Gain matrices are symmetric positive semidefinite; entries are O(1e3), so asymmetry and
+# negative eigenvalues below this relative size are rounding, not a wrong gain.
+_GAIN_RTOL = 1e-12
+
+
+def _gain(value: Any, name: str) -> Array | float:
+    """A validated gain: a float ≥ 0, a 1-D diagonal ≥ 0, or a symmetric PSD square matrix."""
+    if isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(value, bool):
+        v = float(value)
+        if not (math.isfinite(v) and v >= 0):
+            raise GainError(f"{name} is {value!r}; a scalar gain must be a finite number ≥ 0")
+        return v
+    try:
+        arr = np.array(value, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise GainError(f"{name} is {value!r}; give a number ≥ 0, a diagonal or a square matrix ({exc})") from None
+    if arr.ndim == 0:
+        return _gain(float(arr), name)
+    if not np.isfinite(arr).all():
+        raise GainError(f"{name} is {arr.tolist()}; every entry must be finite")
+    if arr.ndim == 1:
+        if (arr < 0).any():
+            i = int(np.flatnonzero(arr < 0)[0])
+            raise GainError(f"{name} diagonal entry [{i}] is {float(arr[i])!r}; diagonal gains must be ≥ 0")
+        arr.setflags(write=False)
+        return arr
+    if arr.ndim != 2 or arr.shape[0] != arr.shape[1]:
+        raise GainError(f"{name} has shape {arr.shape}; a gain matrix must be square")
+    scale = max(float(np.abs(arr).max()), 1e-300)
+    if np.abs(arr - arr.T).max() > _GAIN_RTOL * scale:
+        raise GainError(f"{name} = {arr.tolist()} is not symmetric; gain matrices must be symmetric positive semidefinite")
+    low = float(np.linalg.eigvalsh(arr).min())
+    if low < -_GAIN_RTOL * scale:
+        raise GainError(f"{name} = {arr.tolist()} has eigenvalue {low:.3g} < 0; it must be positive semidefinite")
+    arr.setflags(write=False)
+    return arr
+
+
+def _as_matrix(gain: Array | float, size: int, name: str, what: str) -> Array:
+    if isinstance(gain, float):
+        return gain * np.eye(size)
+    if gain.ndim == 1:
+        if gain.shape != (size,):
+            raise GainError(f"{name} has {gain.size} diagonal entries but {what} has dimension {size}")
+        return np.diag(gain)
+    if gain.shape != (size, size):
+        raise GainError(f"{name} is {gain.shape[0]}×{gain.shape[1]} but {what} has dimension {size}: give a number, {size} diagonal entries or a {size}×{size} matrix")
+    return np.array(gain)
+
+
+@dataclass(frozen=True)
+class Gains:
+    """Controller gains K_p, K_d (task space, m × m) and K_n (null space, n × n).
+
+    Each may be a number s (meaning s·I), a 1-D array (a diagonal) or a symmetric positive
+    semidefinite matrix; sizes are checked against a model by :meth:`matrices`. The defaults
+    are the only gains the paper states (Section 5.3: K_p = 1000, K_v = 160, K_n = 1; its K_v is
+    the K_d of Eq. 7). The velocity controller (Eq. 23) uses K_p alone.
+
+    Raises:
+        GainError: a negative, non-finite, non-symmetric or indefinite gain, naming it.
+    """
+
+    kp: Any = 1000.0
+    kd: Any = 160.0
+    kn: Any = 1.0
+    _checked: tuple[Any, Any, Any] = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "_checked", (_gain(self.kp, "K_p"), _gain(self.kd, "K_d"), _gain(self.kn, "K_n")))
+
+    def matrices(self, m: int, n: int) -> tuple[Array, Array, Array]:
+        """(K_p, K_d, K_n) as (m, m), (m, m), (n, n) arrays.
+
+        Raises:
+            GainError: a diagonal or matrix gain of the wrong size for this task or robot.
+        """
+        kp, kd, kn = self._checked
+        return (
+            _as_matrix(kp, m, "K_p", "the task"),
+            _as_matrix(kd, m, "K_d", "the task"),
+            _as_matrix(kn, n, "K_n", "the joint space"),
+        )
+
+
+class Reference(NamedTuple):
+    """A reference at one instant: task r, ṙ, r̈ (m,) and null-space φ̇, φ̈ (n,).
+
+    ``dphi`` and ``ddphi`` default to None, meaning zero (no null-space motion asked for:
+    the null-space law then damps self-motion, Eq. 8 with φ̇ = 0).
+    """
+
+    r: Array
+    dr: Array
+    ddr: Array
+    dphi: Array | None = None
+    ddphi: Array | None = None
+
+
+def _vec(value: Any, size: int, name: str) -> Array:
+    """``value`` as a float64 (size,) vector; StateError naming it otherwise (fast path first)."""
+    if type(value) is np.ndarray and value.dtype == _F64 and value.shape == (size,):
+        return value
+    arr = np.asarray(value, dtype=float) if not isinstance(value, str) else np.array([])
+    if arr.shape != (size,):
+        raise StateError(f"{name} must be a 1-D array of {size} numbers, got shape {arr.shape}")
+    return arr
+
+
+def check_reference(ref: Any, m: int, n: int) -> Reference:
+    """``ref`` with every part a float64 vector of the right size (None → zeros)."""
+    if not isinstance(ref, Reference):
+        raise StateError(f"the reference must be a numeric.control_laws.Reference, got {type(ref).__name__}")
+    r, dr, ddr, dphi, ddphi = ref
+    return Reference(
+        _vec(r, m, "reference r"),
+        _vec(dr, m, "reference ṙ"),
+        _vec(ddr, m, "reference r̈"),
+        np.zeros(n) if dphi is None else _vec(dphi, n, "null-space velocity φ̇"),
+        np.zeros(n) if ddphi is None else _vec(ddphi, n, "null-space acceleration φ̈"),
+    )
+
+
+def task_law(ref: Reference, x: Array, dx: Array, Kp: Array, Kd: Array) -> Array:
+    """The task-space control acceleration (Eq. 7).
+
+    .. math::
+
+        \\ddot x_c = \\ddot r + K_d \\dot e + K_p e, \\qquad e = r - x
+
+    Args:
+        ref: the task reference (r, ṙ, r̈); its null-space part is not used.
+        x, dx: task position and velocity J q̇ (m,).
+        Kp, Kd: (m, m) gains.
+
+    Returns:
+        ẍ_c (m,).
+    """
+    return ref.ddr + Kd @ (ref.dr - dx) + Kp @ (ref.r - x)  # type: ignore[no-any-return]
+
+
+def null_space_law(N: Array, Ndot: Array, dphi: Array, ddphi: Array, dq: Array, Kn: Array) -> Array:
+    """The null-space control law (Eq. 8).
+
+    .. math::
+
+        \\Phi = N \\ddot\\phi + \\dot N \\dot\\phi + K_n \\dot e_n, \\qquad
+        \\dot e_n = N (\\dot\\phi - \\dot q)
+
+    Returns:
+        Φ (n,).
+    """
+    return N @ ddphi + Ndot @ dphi + Kn @ (N @ (dphi - dq))  # type: ignore[no-any-return]
+
+
+def control_acceleration(Jpinv: Array, N: Array, Ndot: Array, ddx_c: Array, Jdotdq: Array, Phi: Array, dq: Array) -> Array:
+    """The control acceleration (Eq. 4).
+
+    .. math::
+
+        \\ddot q_c = J^\\# (\\ddot x_c - \\dot J \\dot q) + N (\\Phi - \\dot N \\dot q)
+
+    With J J# = I and J N = 0 this gives J q̈_c = ẍ_c − J̇ q̇ for every Φ: the null-space law
+    cannot disturb the task.
+
+    Returns:
+        q̈_c (n,).
+    """
+    return Jpinv @ (ddx_c - Jdotdq) + N @ (Phi - Ndot @ dq)  # type: ignore[no-any-return]
+
+
+def velocity_law(Jpinv: Array, N: Array, ref: Reference, x: Array, Kp: Array) -> Array:
+    """The velocity controller's joint velocity command (Eq. 23).
+
+    .. math::
+
+        \\dot q_c = J^\\# (\\dot x_r + K_p e) + N \\dot\\phi, \\qquad e = r - x
+
+    With perfect joint velocity tracking (q̇ = q̇_c) the task error obeys ė = −K_p e.
+
+    Returns:
+        q̇_c (n,).
+    """
+    dphi = ref.dphi if ref.dphi is not None else np.zeros(N.shape[0])
+    return Jpinv @ (ref.dr + Kp @ (ref.r - x)) + N @ dphi  # type: ignore[no-any-return]
