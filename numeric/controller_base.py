@@ -1,0 +1,130 @@
+"""What the controllers share: the Command they return, Eq. 4 on a NumPy model, option checks.
+
+See :mod:`numeric.controllers` for the controllers themselves and how a Command is applied.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from symbolic.errors import GainError, ScenarioError, StateError, WeightError
+
+from . import build
+from .control_laws import Gains, Reference, check_reference, control_acceleration, null_space_law, task_law
+from .model import NumericModel
+from .projectors import projection
+from .weights import DEFAULT_SCALED_K, Weight, weight_by_name
+
+__all__ = ["BACKENDS", "CONTROLLERS", "CORIOLIS_VELOCITIES", "Command"]
+
+Array = NDArray[np.float64]
+CONTROLLERS = ("velocity", "torque", "combined", "fixed")
+CORIOLIS_VELOCITIES = ("commanded", "measured")
+BACKENDS = ("auto", "numpy", "generated")
+
+
+@dataclass(slots=True)
+class Command:
+    """What a controller asks of the plant for one control period.
+
+    A plain (slotted, not frozen) record: it is built every control period, and a frozen
+    dataclass costs four times as much to build.
+
+    Attributes:
+        tau: (n,) joint torques (see the module docstring for which rows apply).
+        platform_velocity: (nv,) velocity command q̇_vc for the platform's servo, or None
+            when the platform is torque controlled.
+        e: (m,) task error r − x at the measured state.
+        x: (m,) task position at the measured state.
+        ddq_c: (n,) control acceleration of Eq. 4 (None for the velocity controller).
+        dq_c: (n,) joint velocity command: Eq. 23's for the velocity controller, the next
+            integrator state for the combined controller, None otherwise.
+    """
+
+    tau: Array
+    platform_velocity: Array | None
+    e: Array
+    x: Array
+    ddq_c: Array | None = None
+    dq_c: Array | None = None
+
+
+def _check_options(period: float, coriolis_velocity: str) -> None:
+    if isinstance(period, bool) or not isinstance(period, (int, float, np.floating)) or not (math.isfinite(period) and period > 0):
+        raise GainError(f"period is {period!r}; the control period must be a finite number of seconds > 0")
+    if coriolis_velocity not in CORIOLIS_VELOCITIES:
+        raise ScenarioError(f"coriolis_velocity is {coriolis_velocity!r}; choose one of {CORIOLIS_VELOCITIES}")
+
+
+def _as_weight(weight: "Weight | str", k: float | None) -> Weight:
+    if isinstance(weight, Weight):
+        if k is not None:
+            raise WeightError("k is a parameter of the weight's name ('scaled'); a Weight object carries its own")
+        return weight
+    if weight == "scaled":
+        return weight_by_name("scaled", k=DEFAULT_SCALED_K if k is None else k)
+    if k is not None:
+        raise WeightError(f"k is the scaled weight's parameter; weight {weight!r} takes none")
+    return weight_by_name(weight)
+
+
+def _state(value: Any, n: int, name: str) -> Array:
+    if type(value) is np.ndarray and value.dtype == np.float64 and value.shape == (n,):
+        return value
+    arr = np.asarray(value, dtype=float)
+    if arr.shape != (n,):
+        raise StateError(f"{name} must be a 1-D array of {n} numbers, got shape {arr.shape}")
+    return arr
+
+
+class _AccelerationLaw:
+    """Eq. 4 with Eqs. 7 and 8 on a NumPy model: the part every model-based controller shares."""
+
+    def __init__(self, model: NumericModel, weight: Weight, gains: Gains, damping: float | None, max_condition: float) -> None:
+        if not isinstance(model, NumericModel):
+            raise StateError(f"model must be a numeric.NumericModel (see numeric.load_model), got {type(model).__name__}")
+        if not isinstance(gains, Gains):
+            raise GainError(f"gains must be numeric.control_laws.Gains, got {type(gains).__name__}")
+        self.model, self.weight, self.gains = model, weight, gains
+        self.n, self.nv, self.m = model.n, model.nv, model.m
+        self.Kp, self.Kd, self.Kn = gains.matrices(model.m, model.n)
+        self.damping, self.max_condition = damping, max_condition
+
+    def evaluate(self, q: Array, dq: Array, ref: Reference) -> tuple[Array, Array, Array, Array, Array, Array]:
+        """(q̈_c, H, C q̇, g, x, e) at the measured state."""
+        model = self.model
+        H, Cdq, g, x, J, Jdotdq = model.terms(q, dq)
+        Jdot = model.Jdot(q, dq)
+        Hdot = None if self.weight.constant else model.Hdot(q, dq)
+        P = projection(self.weight, H, J, Jdot, Hdot, self.nv, self.damping, self.max_condition)
+        ref = check_reference(ref, self.m, self.n)
+        ddx_c = task_law(ref, x, J @ dq, self.Kp, self.Kd)
+        Phi = null_space_law(P.N, P.Ndot, ref.dphi, ref.ddphi, dq, self.Kn)  # type: ignore[arg-type]
+        ddq_c = control_acceleration(P.Jpinv, P.N, P.Ndot, ddx_c, Jdotdq, Phi, dq)  # type: ignore[arg-type]
+        return ddq_c, H, Cdq, g, x, ref.r - x
+
+
+def _generated(model: NumericModel, weight: Weight, gains: Gains, period: float, backend: str, damping: float | None, **options: Any) -> Any:
+    """The generated law for this configuration, None for NumPy, or an error if asked for and impossible."""
+    from .controller_codegen import GENERATED_WEIGHTS, GeneratedCombinedLaw
+
+    if backend not in BACKENDS:
+        raise ScenarioError(f"backend is {backend!r}; choose one of {BACKENDS}")
+    why = None
+    if weight.name not in GENERATED_WEIGHTS:
+        why = f"the {weight.name} weight has no generated law (generated: {', '.join(GENERATED_WEIGHTS)})"
+    elif damping is not None:
+        why = "the generated law has no damped inverse"
+    elif build.find_compiler() is None:
+        why = "no C compiler was found"
+    if backend == "numpy" or (backend == "auto" and why is not None):
+        return None
+    if why is not None:
+        raise ScenarioError(f"backend='generated' is not possible: {why}; use backend='numpy'")
+    k = getattr(weight, "k", DEFAULT_SCALED_K)
+    return GeneratedCombinedLaw(model.spec, weight.name, gains, period, k=k, **options)

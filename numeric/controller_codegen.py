@@ -1,0 +1,319 @@
+"""The whole combined law (Eqs. 4, 5–8, 10) generated as one CasADi function, compiled to C.
+
+One call evaluates, from (q, q̇) and the reference, the controller's model (H, C, g, x, J,
+J̇), the weight W⁻¹, J# (Eq. 5), N (Eq. 6) and Ṅ, the task and null-space laws (Eqs. 7, 8),
+the control acceleration q̈_c (Eq. 4), the joint torques
+
+.. math::
+
+    \\tau = \\hat H \\ddot q_c + \\hat C(q, \\dot q)\\, v + \\hat g, \\qquad
+    v = \\begin{cases} \\dot q_c & \\text{commanded (Eq. 10 as printed)} \\\\
+                       \\dot q & \\text{measured (Eq. 3, 24)} \\end{cases}
+
+whose arm rows are Eq. 10's τ_t (all rows: Eq. 24's τ with v = q̇), and the next integrator
+state q̇_c ← (q̇_c or q̇) + T q̈_c (see :mod:`numeric.controllers` for the semantics).
+
+Ṅ is not written out by hand here: it is CasADi's forward derivative of N(q) along q̇
+(``jtimes``), so agreeing with :mod:`numeric.projectors`' closed form for Ṅ is evidence, not an
+echo. W⁻¹Jᵀ comes from a symbolic LDLᵀ factorisation (no square roots, no pivoting: W is
+symmetric positive definite for the generated weights, and H_t for the selection weight).
+
+The C file is written to the cache (``<cache>/controllers/``) under a name keyed by the robot
+file's content hash, the weight, CasADi's version and this module's own source, so an edited
+generator can never meet a stale file; :func:`numeric.build.shared_library` compiles it once.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import hashlib
+import math
+from pathlib import Path
+from typing import Any, NamedTuple
+
+import casadi as ca
+import numpy as np
+from numpy.typing import NDArray
+
+from symbolic.codegen import FunctionSpec, banner_lines, c_source
+from symbolic.errors import SingularityError, StateError, WeightError
+from symbolic.model import derive
+from symbolic.robot import RobotSpec
+
+from . import build
+from .control_laws import Gains, Reference, check_reference
+from .model import NumericModel
+from .projectors import MAX_CONDITION
+
+__all__ = ["GENERATED_WEIGHTS", "GeneratedCombinedLaw", "GeneratedStep", "combined_law_functions", "generated_combined_law"]
+
+Array = NDArray[np.float64]
+GENERATED_WEIGHTS = ("identity", "inertia", "scaled", "selection")
+_CASADI_VERSION: str = getattr(ca, "__version__", "unknown")
+_F64 = np.dtype(np.float64)
+
+
+def _ldl_solve(A: ca.SX, B: ca.SX) -> ca.SX:
+    """A⁻¹B for symmetric positive definite SX A by LDLᵀ (no pivoting, no square roots)."""
+    n = A.shape[0]
+    L = [[ca.SX(0.0)] * n for _ in range(n)]
+    D: list[Any] = [None] * n
+    for j in range(n):
+        D[j] = A[j, j] - sum((L[j][k] * L[j][k] * D[k] for k in range(j)), ca.SX(0.0))
+        for i in range(j + 1, n):
+            L[i][j] = (A[i, j] - sum((L[i][k] * L[j][k] * D[k] for k in range(j)), ca.SX(0.0))) / D[j]
+    cols = []
+    for c in range(B.shape[1]):
+        y: list[Any] = [None] * n
+        for i in range(n):
+            y[i] = B[i, c] - sum((L[i][k] * y[k] for k in range(i)), ca.SX(0.0))
+        z: list[Any] = [None] * n
+        for i in reversed(range(n)):
+            z[i] = y[i] / D[i] - sum((L[k][i] * z[k] for k in range(i + 1, n)), ca.SX(0.0))
+        cols.append(ca.vertcat(*z))
+    return ca.horzcat(*cols)
+
+
+def _winv_times(weight: str, H: ca.SX, X: ca.SX, nv: int, k: ca.SX) -> ca.SX:
+    """W⁻¹X for a named weight, W built from the controller model's H."""
+    n = H.shape[0]
+    if weight == "identity":
+        return X
+    if weight == "inertia":
+        return _ldl_solve(H, X)
+    if weight == "scaled":
+        # Section 5.1.1: W = [[H_v, H_vt], [H_tv, k H_t]] (the paper's lower-left H_vt must be H_tv).
+        W = ca.SX(H)
+        W[nv:, nv:] = k * H[nv:, nv:]
+        return _ldl_solve(W, X)
+    if weight == "selection":
+        # Eq. 21: W⁻¹ = I_t H_t⁻¹ I_tᵀ, only ever applied (W itself does not exist).
+        return ca.vertcat(ca.SX.zeros(nv, X.shape[1]), _ldl_solve(H[nv:, nv:], X[nv:, :]))
+    raise WeightError(f"no generated law for weight {weight!r}; generated weights: {', '.join(GENERATED_WEIGHTS)}")
+
+
+_STEP_INPUTS = ("q", "dq", "dqc", "r", "dr", "ddr", "dphi", "ddphi", "Kp", "Kd", "Kn", "params")
+
+
+def combined_law_functions(spec: RobotSpec, weight: str) -> list[tuple[ca.Function, FunctionSpec]]:
+    """The CasADi functions ``step`` and ``projection`` of the combined law for one weight.
+
+    ``step`` inputs (laid end to end): q, q̇, q̇_c (n each), r, ṙ, r̈ (m), φ̇, φ̈ (n), K_p, K_d
+    (m × m, row-major), K_n (n × n), params = [k, T, measured_C, resync] (the scaled weight's k,
+    the control period, and two 0/1 flags). Outputs: q̈_c (n), τ (n), the next q̇_c (n), e (m),
+    x (m). ``projection`` maps (q, q̇, k) to J# (n × m), N (n × n), Ṅ (n × n), row-major.
+    """
+    if weight not in GENERATED_WEIGHTS:
+        raise WeightError(f"no generated law for weight {weight!r}; generated weights: {', '.join(GENERATED_WEIGHTS)}")
+    sm = derive(spec, "casadi")
+    n, m, nv = spec.n, spec.m, spec.nv
+    q, dq = sm.q, sm.dq
+    dqc = ca.SX.sym("dqc", n)
+    r, dr, ddr = (ca.SX.sym(s, m) for s in ("r", "dr", "ddr"))
+    dphi, ddphi = ca.SX.sym("dphi", n), ca.SX.sym("ddphi", n)
+    # Gains arrive row-major; reshape gives column-major, so the transpose is the matrix.
+    Kp, Kd = ca.SX.sym("Kp", m, m), ca.SX.sym("Kd", m, m)
+    Kn = ca.SX.sym("Kn", n, n)
+    params = ca.SX.sym("params", 4)
+    k, T, measured, resync = params[0], params[1], params[2], params[3]
+
+    H, C, g, x, J, Jdot = sm.H, sm.C, sm.g, sm.x, sm.J, sm.Jdot
+    if m != 2:
+        raise ValueError(f"the generated law assumes the robot-file contract's m = 2 task, got m = {m}")
+    X = _winv_times(weight, H, J.T, nv, k)  # W⁻¹Jᵀ (n, m)
+    M = J @ X
+    Jpinv = X @ _ldl_solve(M, ca.SX.eye(m))  # Eq. 5
+    # κ(J W⁻¹ Jᵀ) in closed form (2 × 2), λ_min = det/λ_max to keep its relative accuracy,
+    # so that the binding can apply numeric.projectors' singularity policy.
+    a, b, d = M[0, 0], 0.5 * (M[0, 1] + M[1, 0]), M[1, 1]
+    hi = 0.5 * (a + d) + ca.sqrt(0.25 * (a - d) ** 2 + b**2)
+    kappa = hi * hi / (a * d - b * b)
+    N = ca.SX.eye(n) - Jpinv @ J  # Eq. 6
+    Ndot = ca.reshape(ca.jtimes(ca.vec(N), q, dq), n, n)
+
+    e = r - x
+    ddx_c = ddr + Kd.T @ (dr - J @ dq) + Kp.T @ e  # Eq. 7
+    Phi = N @ ddphi + Ndot @ dphi + Kn.T @ (N @ (dphi - dq))  # Eq. 8
+    ddq_c = Jpinv @ (ddx_c - Jdot @ dq) + N @ (Phi - Ndot @ dq)  # Eq. 4
+    v = ca.if_else(measured, dq, dqc)
+    tau = H @ ddq_c + C @ v + g  # Eqs. 10 (arm rows) and 24
+    dqc_next = ca.if_else(resync, dq, dqc) + T * ddq_c
+
+    step = ca.Function(
+        "combined_step",
+        [q, dq, dqc, r, dr, ddr, dphi, ddphi, ca.vec(Kp), ca.vec(Kd), ca.vec(Kn), params],
+        [ddq_c, tau, dqc_next, e, x, kappa],
+        list(_STEP_INPUTS),
+        ["ddq_c", "tau", "dqc_next", "e", "x", "kappa"],
+        {"cse": True},
+    )
+    projection = ca.Function(
+        "combined_projection",
+        [q, dq, k],
+        [ca.densify(Jpinv.T), ca.densify(N.T), ca.densify(Ndot.T)],
+        ["q", "dq", "k"],
+        ["Jpinv", "N", "Ndot"],
+        {"cse": True},
+    )
+    step_spec = FunctionSpec("step", _STEP_INPUTS, (("ddq_c", n, 1), ("tau", n, 1), ("dqc_next", n, 1), ("e", m, 1), ("x", m, 1), ("kappa", 1, 1)))
+    proj_spec = FunctionSpec("projection", ("q", "dq", "k"), (("Jpinv", n, m), ("N", n, n), ("Ndot", n, n)))
+    return [(step, step_spec), (projection, proj_spec)]
+
+
+def _vector(value: Any, size: int, name: str) -> Array:
+    arr = np.asarray(value, dtype=float)
+    if arr.shape != (size,):
+        raise StateError(f"{name} must be a 1-D array of {size} numbers, got shape {arr.shape}")
+    return arr
+
+
+def _source_path(spec: RobotSpec, weight: str) -> Path:
+    generator = hashlib.sha256(Path(__file__).read_bytes() + _CASADI_VERSION.encode()).hexdigest()[:12]
+    return build.cache_root() / "controllers" / f"{spec.content_hash[:16]}-{weight}-{generator}.c"
+
+
+def combined_law_library(spec: RobotSpec, weight: str) -> Path:
+    """The compiled shared library of the generated combined law (generated and compiled once)."""
+    c_file = _source_path(spec, weight)
+    if not c_file.exists():
+        banner = banner_lines(spec.name, spec.content_hash, f"CasADi {_CASADI_VERSION} (combined law, {weight} weight)")
+        build._atomic_write(c_file, c_source(combined_law_functions(spec, weight), banner))
+    return build.shared_library(c_file)
+
+
+class GeneratedStep(NamedTuple):
+    """One step of the generated law: q̈_c, τ (n; arm rows = Eq. 10's τ_t), next q̇_c, e, x."""
+
+    ddq_c: Array
+    tau: Array
+    dq_c_next: Array
+    e: Array
+    x: Array
+
+
+class GeneratedCombinedLaw:
+    """The generated combined law of one robot and weight, called through ctypes.
+
+    Args:
+        spec: the controller's robot (its own model: mass mismatch is a different spec).
+        weight: ``identity``, ``inertia``, ``scaled`` or ``selection``.
+        gains: K_p, K_d, K_n.
+        period: the control period T (s) the integrator uses.
+        k: the scaled weight's factor (ignored by the other weights).
+        coriolis_velocity: ``"commanded"`` (Eq. 10 as printed: Ĉ q̇_c) or ``"measured"`` (Ĉ q̇).
+        resync: integrate from the measured q̇ each step instead of from q̇_c.
+        max_condition: κ(J W⁻¹ Jᵀ) above which a step raises :class:`SingularityError`
+            (the policy of :mod:`numeric.projectors`; the generated law has no damping).
+
+    Not thread-safe: the object owns its buffers.
+    """
+
+    def __init__(
+        self,
+        spec: RobotSpec,
+        weight: str,
+        gains: Gains,
+        period: float,
+        *,
+        k: float = 10.0,
+        coriolis_velocity: str = "commanded",
+        resync: bool = False,
+        max_condition: float = MAX_CONDITION,
+    ) -> None:
+        from .controller_base import _check_options  # one place for the option rules
+
+        _check_options(period, coriolis_velocity)
+        if weight == "scaled" and not (np.isfinite(k) and k > 0):
+            raise WeightError(f"scaled weight: k must be a finite number > 0, got k={k!r}")
+        self.spec, self.weight, self.n, self.m, self.nv = spec, weight, spec.n, spec.m, spec.nv
+        lib = ctypes.CDLL(str(combined_law_library(spec, weight)))
+        self._step_fn = lib.cc_step
+        self._proj_fn = lib.cc_projection
+        for fn in (self._step_fn, self._proj_fn):
+            fn.argtypes = (ctypes.c_void_p, ctypes.c_void_p)
+            fn.restype = ctypes.c_int
+        n, m = self.n, self.m
+        sizes = [n, n, n, m, m, m, n, n, m * m, m * m, n * n, 4]
+        self._in = np.zeros(sum(sizes))
+        offsets = np.concatenate([[0], np.cumsum(sizes)])
+        self._views = [self._in[a:b] for a, b in zip(offsets[:-1], offsets[1:])]
+        self._head = self._in[: 3 * n + 3 * m]  # q, q̇, q̇_c, r, ṙ, r̈: one copy per step
+        Kp, Kd, Kn = gains.matrices(m, n)
+        self._views[8][:] = Kp.ravel()
+        self._views[9][:] = Kd.ravel()
+        self._views[10][:] = Kn.ravel()
+        self._views[11][:] = [k, period, coriolis_velocity == "measured", resync]
+        self._out = np.zeros(3 * n + 2 * m + 1)
+        self.max_condition = float(max_condition)
+        self._proj_in = np.zeros(2 * n + 1)
+        self._proj_out = np.zeros(n * m + 2 * n * n)
+        self._k = float(k)
+        self._ptrs = (self._in.ctypes.data, self._out.ctypes.data)
+
+    def _fail(self, rc: int) -> Exception:
+        if rc < 0:
+            return RuntimeError(f"generated combined law ({self.weight} weight) failed ({rc})")
+        i = rc - 1
+        for name, view in zip(_STEP_INPUTS, self._views):
+            if i < view.size:
+                return StateError(f"{name}[{i}] is {float(view[i])!r}; every input of the combined law must be finite")
+            i -= view.size
+        return StateError("non-finite input")  # pragma: no cover - rc is bounded by the input size
+
+    def step(self, q: Array, dq: Array, dq_c: Array, ref: Reference) -> GeneratedStep:
+        """One controller step (see the module docstring); inputs as for the NumPy controller."""
+        if type(ref) is not Reference:
+            raise StateError(f"the reference must be a numeric.control_laws.Reference, got {type(ref).__name__}")
+        r, dr, ddr, dphi, ddphi = ref
+        n, m = self.n, self.m
+        # The hot path: float64 vectors of the right sizes go into the buffer in one copy; any
+        # other input takes the checked path, which names what is wrong (never a broadcast).
+        if not (
+            type(q) is np.ndarray and q.dtype == _F64 and q.shape == (n,)
+            and type(dq) is np.ndarray and dq.dtype == _F64 and dq.shape == (n,)
+            and type(dq_c) is np.ndarray and dq_c.dtype == _F64 and dq_c.shape == (n,)
+            and type(r) is np.ndarray and r.dtype == _F64 and r.shape == (m,)
+            and type(dr) is np.ndarray and dr.dtype == _F64 and dr.shape == (m,)
+            and type(ddr) is np.ndarray and ddr.dtype == _F64 and ddr.shape == (m,)
+        ):
+            q, dq, dq_c = (_vector(val, n, name) for val, name in ((q, "q"), (dq, "dq"), (dq_c, "dq_c")))
+            r, dr, ddr, dphi, ddphi = check_reference(ref, m, n)
+        np.concatenate((q, dq, dq_c, r, dr, ddr), out=self._head)
+        for value, view, name in ((dphi, self._views[6], "φ̇"), (ddphi, self._views[7], "φ̈")):
+            if value is None:
+                view.fill(0.0)
+            elif type(value) is np.ndarray and value.shape == (n,):
+                view[:] = value
+            else:
+                view[:] = _vector(value, n, f"null-space {name}")
+        rc = self._step_fn(*self._ptrs)
+        if rc:
+            raise self._fail(rc)
+        o = self._out.copy()
+        kappa = o[-1]
+        if not 0.0 < kappa <= self.max_condition:  # also NaN
+            raise SingularityError(
+                f"J W⁻¹ Jᵀ under the {self.weight} weight has condition number {kappa if kappa > 0 else math.inf:.3g}, "
+                f"above the limit {self.max_condition:.3g}: J is (nearly) singular at q = {self._views[0].tolist()}. "
+                f"Use the NumPy law with damping=λ > 0 for a damped inverse",
+                condition_number=float(kappa) if kappa > 0 else math.inf,
+            )
+        return GeneratedStep(o[:n], o[n : 2 * n], o[2 * n : 3 * n], o[3 * n : 3 * n + m], o[3 * n + m : 3 * n + 2 * m])
+
+    def projection(self, q: Array, dq: Array) -> tuple[Array, Array, Array]:
+        """J# (n, m), N (n, n), Ṅ (n, n) at (q, q̇), from the generated code."""
+        n, m = self.n, self.m
+        self._proj_in[:n] = q
+        self._proj_in[n : 2 * n] = dq
+        self._proj_in[2 * n] = self._k
+        rc = self._proj_fn(self._proj_in.ctypes.data, self._proj_out.ctypes.data)
+        if rc:
+            raise StateError(f"q, dq must be finite (entry {rc - 1} of q then dq is not)")
+        o = self._proj_out.copy()
+        return o[: n * m].reshape(n, m), o[n * m : n * m + n * n].reshape(n, n), o[n * m + n * n :].reshape(n, n)
+
+
+def generated_combined_law(model: "NumericModel | RobotSpec", weight: str, gains: Gains, period: float, **options: Any) -> GeneratedCombinedLaw:
+    """:class:`GeneratedCombinedLaw` for a model's robot (see there for ``options``)."""
+    spec = model.spec if isinstance(model, NumericModel) else model
+    return GeneratedCombinedLaw(spec, weight, gains, period, **options)

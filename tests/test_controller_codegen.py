@@ -1,0 +1,145 @@
+"""The generated combined law against the NumPy controllers, numeric.projectors and Pinocchio.
+
+The generated Ṅ is CasADi's forward derivative of N(q) (jtimes) while numeric.projectors writes
+Ṅ in closed form, and the bench's baseline evaluates the model with Pinocchio: three
+implementations that share no code past the robot file must agree.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from numeric import load_model
+from numeric.control_laws import Gains, Reference
+from numeric.controller_bench import bench_controller_step, pinocchio_combined_step
+from numeric.controller_codegen import GENERATED_WEIGHTS, GeneratedCombinedLaw, combined_law_library
+from numeric.controllers import CombinedController, TorqueController
+from numeric.projectors import project
+from symbolic import load_robot, robot_from_dict
+from symbolic.codegen import read_banner_hash
+from symbolic.errors import StateError, WeightError
+
+# Two evaluations of the same law that differ only in the order of float operations (and Ṅ by
+# AD against a closed form) agree to this, relative to the size of the quantity (DESIGN.md).
+REL = 1e-9
+MODEL = load_model("paper")
+N, NV, M = MODEL.n, MODEL.nv, MODEL.m
+GAINS = Gains(kp=[[800.0, 50.0], [50.0, 600.0]], kd=[[100.0, 10.0], [10.0, 90.0]], kn=np.linspace(0.5, 3.0, N))
+
+
+def rel_diff(a: np.ndarray, b: np.ndarray) -> float:
+    return float(np.abs(a - b).max() / max(np.abs(b).max(), 1e-300))
+
+
+def random_cases(n: int, count: int, seed: int):
+    rng = np.random.default_rng(seed)
+    for _ in range(count):
+        q = np.concatenate([rng.uniform(-3, 3, 2), rng.uniform(-np.pi, np.pi, 1), rng.uniform(0.3, 1.4, n - 3) * rng.choice([-1, 1], n - 3)])
+        dq = rng.normal(size=n)
+        dq_c = dq + rng.normal(scale=0.2, size=n)
+        ref = Reference(rng.normal(size=2), rng.normal(size=2), rng.normal(size=2), rng.normal(size=n), rng.normal(size=n))
+        yield q, dq, dq_c, ref
+
+
+@pytest.mark.parametrize("weight", GENERATED_WEIGHTS)
+@pytest.mark.parametrize(("coriolis_velocity", "resync"), [("commanded", False), ("measured", True)])
+def test_generated_combined_law_matches_the_numpy_controller(weight: str, coriolis_velocity: str, resync: bool) -> None:
+    opts = {"coriolis_velocity": coriolis_velocity, "resync": resync, "period": 2e-3, "k": 7.0 if weight == "scaled" else None}
+    gen = CombinedController(MODEL, weight, GAINS, backend="generated", **opts)
+    ref_ctrl = CombinedController(MODEL, weight, GAINS, backend="numpy", **opts)
+    assert gen.backend == "generated" and ref_ctrl.backend == "numpy"
+    for q, dq, dq_c, ref in random_cases(N, 30, seed=11):
+        a, b = gen.command(q, dq, dq_c, ref), ref_ctrl.command(q, dq, dq_c, ref)
+        for name in ("ddq_c", "tau", "dq_c", "platform_velocity", "e", "x"):
+            assert rel_diff(getattr(a, name), getattr(b, name)) <= REL, (name, q.tolist(), dq.tolist())
+
+
+@pytest.mark.parametrize("weight", GENERATED_WEIGHTS)
+def test_generated_torque_law_matches_eq24_in_numpy(weight: str) -> None:
+    gen = TorqueController(MODEL, weight, GAINS, backend="generated")
+    ref_ctrl = TorqueController(MODEL, weight, GAINS, backend="numpy")
+    for q, dq, _, ref in random_cases(N, 20, seed=12):
+        assert rel_diff(gen.command(q, dq, ref).tau, ref_ctrl.command(q, dq, ref).tau) <= REL
+
+
+@pytest.mark.parametrize("weight", GENERATED_WEIGHTS)
+def test_generated_projection_matches_the_closed_form_and_finite_differences(weight: str) -> None:
+    """J#, N, Ṅ: generated (Ṅ by AD) vs numeric.projectors (Ṅ in closed form) vs central differences."""
+    law = GeneratedCombinedLaw(MODEL.spec, weight, GAINS, 1e-3, k=10.0)
+    h = 1e-6
+    for q, dq, _, _ in random_cases(N, 15, seed=13):
+        Jpinv, Nmat, Ndot = law.projection(q, dq)
+        P = project(MODEL, weight, q, dq)
+        assert rel_diff(Jpinv, P.Jpinv) <= REL and rel_diff(Nmat, P.N) <= REL and rel_diff(Ndot, P.Ndot) <= REL
+        fd = (law.projection(q + h * dq, dq)[1] - law.projection(q - h * dq, dq)[1]) / (2 * h)
+        # Central differences: truncation h²‖N'''‖ and rounding ε/h ≈ 1e-10, relative to ‖Ṅ‖.
+        assert rel_diff(fd, Ndot) <= 1e-6
+
+
+def test_pinocchio_baseline_computes_the_same_law() -> None:
+    """The bench's Pinocchio + NumPy step is a third implementation: it must agree too."""
+    baseline = pinocchio_combined_step("paper", GAINS, 1e-3, k=10.0)
+    ctrl = CombinedController(MODEL, "scaled", GAINS, backend="numpy")
+    for q, dq, dq_c, ref in random_cases(N, 20, seed=14):
+        ddq_c, tau_t = baseline(q, dq, dq_c, ref)
+        cmd = ctrl.command(q, dq, dq_c, ref)
+        assert rel_diff(ddq_c, cmd.ddq_c) <= REL and rel_diff(tau_t, cmd.tau[NV:]) <= REL
+
+
+def test_generated_law_on_a_robot_nobody_wrote_into_the_tests() -> None:
+    """Three links, tilted floor (gravity works), armature, an off-centre mount."""
+    spec = robot_from_dict({
+        "name": "three-link",
+        "gravity": [0.8, -1.1, -9.7],
+        "platform": {"mass": 42.0, "inertia": 1.9, "mount": [0.1, -0.05]},
+        "arm": [
+            {"length": 0.4, "mass": 3.0, "com": 0.18, "inertia": 0.05, "armature": 0.02},
+            {"length": 0.3, "mass": 1.5, "com": 0.2, "inertia": 0.02},
+            {"length": 0.2, "mass": 0.4, "com": 0.05, "inertia": 0.003, "armature": 0.001},
+        ],
+    })
+    model = load_model(spec, backend="c")
+    gains = Gains(kp=300.0, kd=35.0, kn=2.0)
+    for weight in ("scaled", "inertia"):
+        gen = CombinedController(model, weight, gains, backend="generated")
+        ref_ctrl = CombinedController(model, weight, gains, backend="numpy")
+        for q, dq, dq_c, ref in random_cases(spec.n, 10, seed=15):
+            a, b = gen.command(q, dq, dq_c, ref), ref_ctrl.command(q, dq, dq_c, ref)
+            assert rel_diff(a.tau, b.tau) <= REL and rel_diff(a.ddq_c, b.ddq_c) <= REL
+
+
+def test_generated_source_carries_the_robot_hash_and_is_cached_per_weight() -> None:
+    spec = load_robot("paper")
+    libs = {w: combined_law_library(spec, w) for w in ("scaled", "inertia")}
+    assert libs["scaled"] != libs["inertia"]
+    from numeric.controller_codegen import _source_path
+
+    text = _source_path(spec, "scaled").read_text()
+    assert read_banner_hash(text) == spec.content_hash and "Do not edit" in text
+
+
+def test_generated_law_reports_non_finite_inputs_and_bad_weights() -> None:
+    law = GeneratedCombinedLaw(MODEL.spec, "scaled", GAINS, 1e-3)
+    q, dq, dq_c, ref = next(random_cases(N, 1, seed=16))
+    bad = dq.copy()
+    bad[2] = np.inf
+    with pytest.raises(StateError, match=r"dq\[2\] is inf"):
+        law.step(q, bad, dq_c, ref)
+    with pytest.raises(StateError, match=r"dphi\[4\] is nan"):
+        law.step(q, dq, dq_c, ref._replace(dphi=np.where(np.arange(N) == 4, np.nan, 0.0)))
+    with pytest.raises(StateError, match="dq_c must be a 1-D array of 7"):
+        law.step(q, dq, dq_c[:3], ref)
+    with pytest.raises(StateError, match="null-space φ̇ must be a 1-D array of 7"):
+        law.step(q, dq, dq_c, ref._replace(dphi=[1.0, 2.0]))
+    with pytest.raises(WeightError, match="no generated law for weight 'kinetic'"):
+        GeneratedCombinedLaw(MODEL.spec, "kinetic", GAINS, 1e-3)
+
+
+def test_bench_controller_step_reports_both_sides_of_one_law() -> None:
+    """A smoke run with few calls (speed itself is the bench's business, not a test's)."""
+    out = bench_controller_step(calls=20, repeats=3)
+    assert {"generated", "pinocchio_numpy", "ratio"} <= out.keys()
+    assert out["generated"] > 0 and out["pinocchio_numpy"] > 0
+    assert out["ratio"] == pytest.approx(out["pinocchio_numpy"] / out["generated"])
+    assert out["max_rel_difference"] <= REL
