@@ -24,7 +24,8 @@ __all__ = ["BACKENDS", "CONTROLLERS", "CORIOLIS_VELOCITIES", "Command"]
 
 Array = NDArray[np.float64]
 CONTROLLERS = ("velocity", "torque", "combined", "fixed")
-CORIOLIS_VELOCITIES = ("commanded", "measured")
+# Order matters: the generated law takes the index (0, 1, 2) as its C-velocity flag.
+CORIOLIS_VELOCITIES = ("commanded", "measured", "commanded_platform")
 BACKENDS = ("auto", "numpy", "generated")
 
 

@@ -8,6 +8,7 @@ the control acceleration q̈_c (Eq. 4), the joint torques
 
     \\tau = \\hat H \\ddot q_c + \\hat C(q, \\dot q)\\, v + \\hat g, \\qquad
     v = \\begin{cases} \\dot q_c & \\text{commanded (Eq. 10 as printed)} \\\\
+                       [\\dot q_{vc}; \\dot q_t] & \\text{commanded platform, measured arm} \\\\
                        \\dot q & \\text{measured (Eq. 3, 24)} \\end{cases}
 
 whose arm rows are Eq. 10's τ_t (all rows: Eq. 24's τ with v = q̇), and the next integrator
@@ -99,8 +100,9 @@ def combined_law_functions(spec: RobotSpec, weight: str) -> list[tuple[ca.Functi
     """The CasADi functions ``step`` and ``projection`` of the combined law for one weight.
 
     ``step`` inputs (laid end to end): q, q̇, q̇_c (n each), r, ṙ, r̈ (m), φ̇, φ̈ (n), K_p, K_d
-    (m × m, row-major), K_n (n × n), params = [k, T, measured_C, resync] (the scaled weight's k,
-    the control period, and two 0/1 flags). Outputs: q̈_c (n), τ (n), the next q̇_c (n), e (m),
+    (m × m, row-major), K_n (n × n), params = [k, T, C velocity, resync] (the scaled weight's k,
+    the control period, the C-term velocity 0 commanded / 1 measured / 2 commanded platform and
+    measured arm, and a 0/1 flag). Outputs: q̈_c (n), τ (n), the next q̇_c (n), e (m),
     x (m). ``projection`` maps (q, q̇, k) to J# (n × m), N (n × n), Ṅ (n × n), row-major.
     """
     if weight not in GENERATED_WEIGHTS:
@@ -135,7 +137,8 @@ def combined_law_functions(spec: RobotSpec, weight: str) -> list[tuple[ca.Functi
     ddx_c = ddr + Kd.T @ (dr - J @ dq) + Kp.T @ e  # Eq. 7
     Phi = N @ ddphi + Ndot @ dphi + Kn.T @ (N @ (dphi - dq))  # Eq. 8
     ddq_c = Jpinv @ (ddx_c - Jdot @ dq) + N @ (Phi - Ndot @ dq)  # Eq. 4
-    v = ca.if_else(measured, dq, dqc)
+    mixed = ca.vertcat(dqc[:nv], dq[nv:])
+    v = ca.if_else(measured == 1, dq, ca.if_else(measured == 2, mixed, dqc))
     tau = H @ ddq_c + C @ v + g  # Eqs. 10 (arm rows) and 24
     dqc_next = ca.if_else(resync, dq, dqc) + T * ddq_c
 
@@ -200,7 +203,8 @@ class GeneratedCombinedLaw:
         gains: K_p, K_d, K_n.
         period: the control period T (s) the integrator uses.
         k: the scaled weight's factor (ignored by the other weights).
-        coriolis_velocity: ``"commanded"`` (Eq. 10 as printed: Ĉ q̇_c) or ``"measured"`` (Ĉ q̇).
+        coriolis_velocity: ``"commanded"`` (Eq. 10 as printed: Ĉ q̇_c), ``"commanded_platform"``
+            (Ĉ [q̇_vc; q̇_t]) or ``"measured"`` (Ĉ q̇); see :class:`numeric.controllers.CombinedController`.
         resync: integrate from the measured q̇ each step instead of from q̇_c.
         max_condition: κ(J W⁻¹ Jᵀ) above which a step raises :class:`SingularityError`
             (the policy of :mod:`numeric.projectors`; the generated law has no damping).
@@ -220,7 +224,7 @@ class GeneratedCombinedLaw:
         resync: bool = False,
         max_condition: float = MAX_CONDITION,
     ) -> None:
-        from .controller_base import _check_options  # one place for the option rules
+        from .controller_base import CORIOLIS_VELOCITIES, _check_options  # one place for the option rules
 
         _check_options(period, coriolis_velocity)
         if weight == "scaled" and not (np.isfinite(k) and k > 0):
@@ -242,7 +246,7 @@ class GeneratedCombinedLaw:
         self._views[8][:] = Kp.ravel()
         self._views[9][:] = Kd.ravel()
         self._views[10][:] = Kn.ravel()
-        self._views[11][:] = [k, period, coriolis_velocity == "measured", resync]
+        self._views[11][:] = [k, period, CORIOLIS_VELOCITIES.index(coriolis_velocity), resync]
         self._out = np.zeros(3 * n + 2 * m + 1)
         self.max_condition = float(max_condition)
         self._proj_in = np.zeros(2 * n + 1)

@@ -132,13 +132,20 @@ class CombinedController:
     **The C term.** ``coriolis_velocity="commanded"`` (default) multiplies Ĉ(q, q̇) by the
     commanded [q̇_vc; q̇_tc] as Eq. 10 is printed (q̇_tc: the arm's part of the same integral);
     ``"measured"`` multiplies by the measured q̇, as Eq. 3 does and as the derivation of Eq. 11
-    from Eq. 10 assumes. With an ideal platform and no disturbance the two coincide.
+    from Eq. 10 assumes; ``"commanded_platform"`` by [q̇_vc; q̇_t], the platform's command and
+    the arm's measured velocity. With an ideal platform and no disturbance all three coincide.
+    They part under a sustained force on the arm: the arm gives way (q̈_t ≠ q̈_tc, Eq. 11), so
+    the integral q̇_tc runs away from the arm's real velocity at the rate −H_t⁻¹τ_a (τ_a the
+    torque the force applies to the arm joints) and keeps
+    the offset it gathered after the arm comes to rest; at rest Ĉ(q, 0) = 0 hides it, but the next
+    motion meets a wrong Ĉ term.
+    ``"commanded_platform"`` keeps the paper's q̇_vc without that drift.
 
     Args:
         model, weight, gains, k, damping, max_condition, backend: as for :class:`TorqueController`
             (the default weight is the scaled one of Section 5.1.1, k = 10).
         period: the control period T (s).
-        coriolis_velocity: ``"commanded"`` or ``"measured"``.
+        coriolis_velocity: ``"commanded"``, ``"measured"`` or ``"commanded_platform"``.
         resync: integrate from the measured q̇ each period.
     """
 
@@ -171,8 +178,9 @@ class CombinedController:
         q, dq, dq_c = _state(q, n, "q"), _state(dq, n, "dq"), _state(dq_c, n, "dq_c")
         ddq_c, H, Cdq, g, x, e = self.law.evaluate(q, dq, ref)
         tau = np.zeros(n)
-        if self.coriolis_velocity == "commanded":
-            tau[nv:] = H[nv:] @ ddq_c + self.law.model.C(q, dq)[nv:] @ dq_c + g[nv:]
+        if self.coriolis_velocity != "measured":
+            v = dq_c if self.coriolis_velocity == "commanded" else np.concatenate([dq_c[:nv], dq[nv:]])
+            tau[nv:] = H[nv:] @ ddq_c + self.law.model.C(q, dq)[nv:] @ v + g[nv:]
         else:
             tau[nv:] = H[nv:] @ ddq_c + Cdq[nv:] + g[nv:]
         nxt = (dq if self.resync else dq_c) + self.period * ddq_c

@@ -12,18 +12,27 @@ difference through a first-order low-pass of time constant τ_D (a bare differen
 measured velocity amplifies noise by 1/T).
 
 **The "optimal parameters" of Section 4.1.** The paper gives none. :meth:`VelocityLoopGains.tuned`
-places the poles of each joint's loop as if the joint were a lone inertia H_ii (the diagonal of
-the inertia matrix at a configuration, every other joint held): with PI control the loop
-:math:`H_{ii}\\dot v = K_P (v_c - v) + K_I\\int(v_c - v)` has the characteristic polynomial
-:math:`H_{ii}s^2 + K_P s + K_I`, so
+places the poles of each joint's loop as if the joint were a lone inertia m_i: with PI control
+the loop :math:`m_i\\dot v = K_P (v_c - v) + K_I\\int(v_c - v)` has the characteristic polynomial
+:math:`m_i s^2 + K_P s + K_I`, so
 
-.. math:: K_P = 2\\zeta\\omega H_{ii},\\qquad K_I = \\omega^2 H_{ii},\\qquad K_D = 0
+.. math:: K_{P,i} = 2\\zeta\\omega m_i,\\qquad K_{I,i} = \\omega^2 m_i,\\qquad K_D = 0
 
 gives a double pole at −ω for ζ = 1 (fastest response without overshoot: "good joint
-trajectory tracking"). The default bandwidth ω = 2π·20 Hz sits a decade below the paper's 1 kHz
-control rate, where the sampled loop still behaves like the continuous one (ωT = 0.13). K_D = 0
+trajectory tracking"). The inertia is the *effective* one, :math:`m_i = 1/(H^{-1})_{ii}`, what
+joint i feels when every other joint is free, not the diagonal entry H_ii (what it feels when the
+others are locked). The coupled loops obey H v̇ = −D v − K∫v with D = diag(K_P), and their
+fastest mode is 2ζω·λ_max(H⁻¹ D / 2ζω): with H_ii that factor reaches 17 on the paper robot's
+arm (its distal links are light and strongly coupled), which puts the 1 kHz sampled loop far
+past its stability limit (T λ_max > 2: it diverged in MuJoCo); with 1/(H⁻¹)_ii the factor is
+below n (diag(m)^{1/2} H⁻¹ diag(m)^{1/2} is positive definite with unit diagonal, so its
+eigenvalues are positive and sum to n), and below 3 at random configurations of the paper robot. Each
+tuning is checked: the sampled coupled loop at the configuration must have spectral radius
+< 1, else :class:`GainError` names the bandwidth.
+
+The default bandwidth ω = 2π·20 Hz sits well below the paper's 1 kHz control rate. K_D = 0
 because on a rigid inertia a derivative of the velocity error only adds apparent inertia
-(H_ii + K_D); it is kept for users whose joints are not rigid. The integral action makes each
+(m_i + K_D); it is kept for users whose joints are not rigid. The integral action makes each
 loop infinitely stiff to a constant external force, which is what Section 4.3 means by "the
 velocity controlled system is usually very stiff to external force".
 """
@@ -39,7 +48,7 @@ from numpy.typing import NDArray
 
 from symbolic.errors import GainError, StateError
 
-__all__ = ["DEFAULT_BANDWIDTH_HZ", "VelocityLoopGains", "VelocityPID"]
+__all__ = ["DEFAULT_BANDWIDTH_HZ", "VelocityLoopGains", "VelocityPID", "sampled_spectral_radius"]
 
 Array = NDArray[np.float64]
 DEFAULT_BANDWIDTH_HZ = 20.0
@@ -100,19 +109,20 @@ class VelocityLoopGains:
         damping_ratio: float = 1.0,
         period: float = 1e-3,
     ) -> "VelocityLoopGains":
-        """Pole-placement PI gains from the diagonal of H(q) (see the module docstring).
+        """Pole-placement PI gains on each joint's effective inertia (see the module docstring).
 
-        .. math:: K_{P,i} = 2\\zeta\\omega H_{ii}(q),\\qquad K_{I,i} = \\omega^2 H_{ii}(q)
+        .. math:: K_{P,i} = 2\\zeta\\omega m_i,\\qquad K_{I,i} = \\omega^2 m_i,\\qquad m_i = 1/(H^{-1}(q))_{ii}
 
         Args:
             model: a :class:`numeric.NumericModel` (the controller's own).
-            q: the configuration whose H_ii are used (e.g. the initial one).
+            q: the configuration whose inertia is used (e.g. the initial one).
             bandwidth_hz: ω/2π (Hz), > 0, with ω T ≤ 0.5.
             damping_ratio: ζ > 0.
             period: the control period T (s) the loops will run at.
 
         Raises:
-            GainError: a non-positive bandwidth or ζ, or a bandwidth too high for the period.
+            GainError: a non-positive bandwidth or ζ, or a bandwidth too high for the period
+                (alone, or once the joints' coupling is counted).
         """
         if not (math.isfinite(bandwidth_hz) and bandwidth_hz > 0):
             raise GainError(f"bandwidth_hz is {bandwidth_hz!r}; it must be a finite number > 0")
@@ -126,8 +136,33 @@ class VelocityLoopGains:
                 f"bandwidth {bandwidth_hz:g} Hz is too high for a {period:g} s control period "
                 f"(ωT = {omega * period:.3g}); keep it ≤ {_MAX_OMEGA_T / (2 * math.pi * period):.4g} Hz"
             )
-        inertia = np.diag(model.H(q)).copy()
-        return cls(kp=2 * damping_ratio * omega * inertia, ki=omega**2 * inertia, kd=np.zeros_like(inertia))
+        H = model.H(q)
+        Hinv = np.linalg.inv(H)
+        inertia = 1.0 / np.diag(Hinv)
+        gains = cls(kp=2 * damping_ratio * omega * inertia, ki=omega**2 * inertia, kd=np.zeros_like(inertia))
+        rho = sampled_spectral_radius(H, gains, period)
+        if not rho < 1.0:
+            raise GainError(
+                f"velocity loops of {bandwidth_hz:g} Hz are unstable at {period:g} s once the joints' coupling "
+                f"is counted (spectral radius {rho:.4g} ≥ 1 at q = {np.asarray(q).tolist()}); lower bandwidth_hz"
+            )
+        return gains
+
+
+def sampled_spectral_radius(H: Array, gains: VelocityLoopGains, period: float) -> float:
+    """Spectral radius of the sampled PI loops on the inertia H (ZOH torque, rigid joints, K_D = 0).
+
+    .. math::
+
+        v_{k+1} = v_k + T H^{-1}\\tau_k,\\quad \\tau_k = -K_P v_k - z_k,\\quad z_{k+1} = z_k + T K_I v_k
+
+    (the loops' own update for a zero command): < 1 means the coupled loops are stable.
+    """
+    n = H.shape[0]
+    A = np.linalg.solve(H, np.eye(n)) * period
+    top = np.hstack([np.eye(n) - A @ np.diag(gains.kp), -A])
+    bottom = np.hstack([period * np.diag(gains.ki), np.eye(n)])
+    return float(np.abs(np.linalg.eigvals(np.vstack([top, bottom]))).max())
 
 
 class VelocityPID:

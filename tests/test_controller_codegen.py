@@ -43,7 +43,7 @@ def random_cases(n: int, count: int, seed: int):
 
 
 @pytest.mark.parametrize("weight", GENERATED_WEIGHTS)
-@pytest.mark.parametrize(("coriolis_velocity", "resync"), [("commanded", False), ("measured", True)])
+@pytest.mark.parametrize(("coriolis_velocity", "resync"), [("commanded", False), ("measured", True), ("commanded_platform", False)])
 def test_generated_combined_law_matches_the_numpy_controller(weight: str, coriolis_velocity: str, resync: bool) -> None:
     opts = {"coriolis_velocity": coriolis_velocity, "resync": resync, "period": 2e-3, "k": 7.0 if weight == "scaled" else None}
     gen = CombinedController(MODEL, weight, GAINS, backend="generated", **opts)

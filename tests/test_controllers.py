@@ -29,7 +29,7 @@ from numeric.controllers import (
 )
 from numeric.oracles import pinocchio_model
 from numeric.projectors import project
-from numeric.velocity_loops import VelocityLoopGains, VelocityPID
+from numeric.velocity_loops import VelocityLoopGains, VelocityPID, sampled_spectral_radius
 from symbolic.errors import GainError, ScenarioError, SingularityError, StateError, WeightError
 
 MODEL = load_model("paper")
@@ -179,7 +179,7 @@ def test_torque_control_task_error_obeys_eq14_for_a_step(weight: str, backend: s
 
 
 @pytest.mark.parametrize(("weight", "coriolis_velocity", "backend"), [
-    ("scaled", "commanded", "numpy"), ("scaled", "measured", "numpy"),
+    ("scaled", "commanded", "numpy"), ("scaled", "measured", "numpy"), ("identity", "commanded_platform", "numpy"),
     ("inertia", "commanded", "generated"), ("selection", "measured", "generated"),
 ])
 def test_combined_control_with_an_ideal_platform_obeys_eq14(weight: str, coriolis_velocity: str, backend: str) -> None:
@@ -198,6 +198,25 @@ def test_combined_control_with_an_ideal_platform_obeys_eq14(weight: str, corioli
     t, ys = rk4(f, np.concatenate([Q0, DQ0, DQ0]), 0.6)
     check_task_error_follows_eq14(t, ys[:, :N], DQ0, ref, GAINS)
     assert np.abs(ys[:, N : N + NV] - ys[:, 2 * N : 2 * N + NV]).max() < 1e-9, "the platform left its integrated command"
+
+
+@pytest.mark.parametrize("coriolis_velocity", ["measured", "commanded", "commanded_platform"])
+def test_combined_control_under_an_arm_torque_obeys_eq11(coriolis_velocity: str) -> None:
+    """Ideal platform, a torque τ_a applied to the arm from outside: H_t q̈_tc = H_t q̈_t + τ_ext
+    (Eq. 11), where the paper's τ_ext is the load the motors must overcome, τ_ext = −τ_a (its
+    first equation of Section 3.1 puts τ_ext beside the plant's dynamics). So the arm's part of
+    the integral drifts from the arm's real velocity at the rate −H_t⁻¹ τ_a."""
+    rng = np.random.default_rng(8)
+    ctrl = CombinedController(MODEL, "scaled", GAINS, coriolis_velocity=coriolis_velocity, backend="numpy")
+    for _ in range(10):
+        q, dq = Q0 + rng.normal(scale=0.3, size=N), rng.normal(size=N)
+        tau_applied = rng.normal(size=N - NV)
+        ref = Reference(rng.normal(size=M), rng.normal(size=M), rng.normal(size=M), rng.normal(size=N))
+        cmd = ctrl.command(q, dq, dq, ref)  # q̇_c = q̇: the integrator has not drifted yet
+        ddq = PLANT.arm(q, dq, cmd.tau[NV:] + tau_applied, cmd.ddq_c[:NV])
+        H_t = MODEL.H(q)[NV:, NV:]
+        lhs, rhs = H_t @ cmd.ddq_c[NV:], H_t @ ddq[NV:] - tau_applied
+        assert np.abs(lhs - rhs).max() <= 1e-9 * max(1.0, np.abs(rhs).max())
 
 
 def test_fixed_arm_torque_control_obeys_eq14_with_the_platform_held() -> None:
@@ -329,6 +348,53 @@ def test_velocity_loops_track_a_velocity_step_as_designed_and_reject_a_constant_
     design = 1 - np.exp(-w * t) + w * t * np.exp(-w * t)
     assert np.abs(np.array(vs[:1000]) - design).max() < 2 * w * T
     assert abs(vs[-1] - 1.0) < 1e-3, "the integral did not remove the load's steady-state error"
+
+
+def test_velocity_loops_tuned_on_the_effective_inertia_are_stable_where_the_diagonal_tuning_is_not() -> None:
+    """The coupling of the arm's light links: PI loops tuned on H_ii are unstable at 1 kHz (the
+    fastest coupled mode is 17× the design bandwidth), tuned on 1/(H⁻¹)_ii they are stable, and the
+    coupled-mode factor λ_max(H⁻¹ diag(m)) stays below n (and below 3 on this robot)."""
+    T, hz = 1e-3, 20.0
+    w = 2 * np.pi * hz
+    q = np.array([0.0, 0.0, 0.0, 0.5, 0.8, 0.6, 0.4])
+    H = MODEL.H(q)
+    diagonal = VelocityLoopGains(kp=2 * w * np.diag(H), ki=w**2 * np.diag(H), kd=np.zeros(N))
+    assert sampled_spectral_radius(H, diagonal, T) > 1.0
+    assert sampled_spectral_radius(H, VelocityLoopGains.tuned(MODEL, q, hz, 1.0, T), T) < 1.0
+    rng = np.random.default_rng(9)
+    worst = 0.0
+    for _ in range(500):
+        qr = np.concatenate([rng.uniform(-3, 3, 3), rng.uniform(-np.pi, np.pi, N - NV)])
+        Hinv = np.linalg.inv(MODEL.H(qr))
+        worst = max(worst, float(np.linalg.eigvals(Hinv @ np.diag(1 / np.diag(Hinv))).real.max()))
+    assert worst < 3.0 < N
+    with pytest.raises(GainError, match="too high"):
+        VelocityLoopGains.tuned(MODEL, q, 200.0, 1.0, T)
+
+
+def test_velocity_controller_with_its_loops_tracks_a_slow_circle_on_the_true_dynamics() -> None:
+    """Eq. 23 at 1 kHz with the tuned PID loops on every joint, Pinocchio as the plant (ZOH torques):
+    stable, and within a millimetre of the circle once the start-up transient has decayed."""
+    T = 1e-3
+    ctrl = VelocityController(MODEL, "identity", Gains(kp=6.5), period=T)
+    c, rho, w = MODEL.x(Q0) + np.array([-0.15, 0.0]), 0.15, 2 * np.pi / 20.0
+    q, dq = Q0.copy(), np.zeros(N)
+    ctrl.reset(q, dq)
+    worst_late = 0.0
+    for k in range(2000):
+        t = k * T
+        ref = Reference(c + rho * np.array([np.cos(w * t), np.sin(w * t)]), rho * w * np.array([-np.sin(w * t), np.cos(w * t)]), np.zeros(M))
+        tau = ctrl.step(q, dq, ref).tau
+
+        def f(t: float, y: np.ndarray, tau=tau) -> np.ndarray:
+            return np.concatenate([y[N:], PLANT.forward(y[:N], y[N:], tau)])
+
+        _, ys = rk4(f, np.concatenate([q, dq]), T, T)
+        q, dq = ys[-1, :N], ys[-1, N:]
+        assert np.isfinite(q).all() and np.abs(dq).max() < 10.0
+        if t > 1.0:
+            worst_late = max(worst_late, float(np.linalg.norm(ref.r - MODEL.x(q))))
+    assert worst_late < 1e-3
 
 
 # ----------------------------------------------------------------------------- model mismatch
