@@ -8,6 +8,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import scipy.linalg
+from hypothesis import HealthCheck, given, settings
 
 from numeric import load_model
 from numeric.projectors import project
@@ -23,6 +24,7 @@ from numeric.stability import (
     null_basis,
 )
 from numeric.weights import MatrixWeight, SelectionWeight, weight_by_name
+from strategies import robot_dicts
 from symbolic import GainError, SingularityError, StateError, WeightError, load_robot, robot_from_dict
 
 EPS = np.finfo(float).eps
@@ -253,3 +255,25 @@ def test_a_singular_configuration_raises_a_singularity_error_with_its_condition_
         m = lyapunov_metric(SelectionWeight(), H, Hd, J, NV)
         kn_bound_null(m.M, m.Mdot, m.J)
     assert info.value.condition_number > 1e7
+
+
+@settings(max_examples=4, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(robot_dicts(min_links=1, max_links=3))
+def test_kn_bounds_on_random_robot_files_are_ordered_and_attained(d):
+    model = load_model(robot_from_dict(d, source="<hypothesis>"), backend="c")
+    for name in ALL:
+        try:
+            got = kn_bounds(model, name, 20, seed=20)[name]
+        except SingularityError:
+            # Only the selection weight may fail everywhere: with one arm link J_t has rank 1 < m.
+            assert name == "selection" and model.nt < model.m
+            continue
+        assert got["speed_sup_exact"]
+        full, null = got["kn_bound_full"], got["kn_bound_null"]
+        if null is None:
+            assert name == "selection" and model.nt == model.m
+        else:
+            assert 0.0 <= null <= full * (1 + 1e-9) + 1e-12, (name, full, null)
+        at = got["argmax_full"]
+        reached = bounds_at(model, name, np.array(at["q"]), np.array(at["dq"]))["full"]
+        assert abs(reached - full) <= 1e-9 * max(1.0, full), (name, d)
