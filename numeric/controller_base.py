@@ -34,7 +34,9 @@ class Command:
     """What a controller asks of the plant for one control period.
 
     A plain (slotted, not frozen) record: it is built every control period, and a frozen
-    dataclass costs four times as much to build.
+    dataclass costs four times as much to build. Its arrays may share memory with each other
+    (``platform_velocity`` is a view of ``dq_c``) and with the controller's integrator state:
+    read them, copy before modifying.
 
     Attributes:
         tau: (n,) joint torques (see the module docstring for which rows apply).

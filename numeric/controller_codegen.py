@@ -242,6 +242,8 @@ class GeneratedCombinedLaw:
         offsets = np.concatenate([[0], np.cumsum(sizes)])
         self._views = [self._in[a:b] for a, b in zip(offsets[:-1], offsets[1:])]
         self._head = self._in[: 3 * n + 3 * m]  # q, q̇, q̇_c, r, ṙ, r̈: one copy per step
+        self._shape_n, self._shape_m = (n,), (m,)
+        self._dphi_zero = self._ddphi_zero = True  # the buffer starts zeroed
         Kp, Kd, Kn = gains.matrices(m, n)
         self._views[8][:] = Kp.ravel()
         self._views[9][:] = Kd.ravel()
@@ -264,32 +266,41 @@ class GeneratedCombinedLaw:
             i -= view.size
         return StateError("non-finite input")  # pragma: no cover - rc is bounded by the input size
 
-    def step(self, q: Array, dq: Array, dq_c: Array, ref: Reference) -> GeneratedStep:
-        """One controller step (see the module docstring); inputs as for the NumPy controller."""
+    def evaluate(self, q: Array, dq: Array, dq_c: Array, ref: Reference) -> Array:
+        """One step as a flat array: [q̈_c (n), τ (n), next q̇_c (n), e (m), x (m), κ] (a copy).
+
+        The hot path of the simulation (see :meth:`step` for the same as named fields).
+        """
         if type(ref) is not Reference:
             raise StateError(f"the reference must be a numeric.control_laws.Reference, got {type(ref).__name__}")
         r, dr, ddr, dphi, ddphi = ref
-        n, m = self.n, self.m
-        # The hot path: float64 vectors of the right sizes go into the buffer in one copy; any
-        # other input takes the checked path, which names what is wrong (never a broadcast).
-        if not (
-            type(q) is np.ndarray and q.dtype == _F64 and q.shape == (n,)
-            and type(dq) is np.ndarray and dq.dtype == _F64 and dq.shape == (n,)
-            and type(dq_c) is np.ndarray and dq_c.dtype == _F64 and dq_c.shape == (n,)
-            and type(r) is np.ndarray and r.dtype == _F64 and r.shape == (m,)
-            and type(dr) is np.ndarray and dr.dtype == _F64 and dr.shape == (m,)
-            and type(ddr) is np.ndarray and ddr.dtype == _F64 and ddr.shape == (m,)
-        ):
+        sn, sm = self._shape_n, self._shape_m
+        # The hot path: vectors of the right sizes go into the buffer in one copy (which casts
+        # to float64); anything else takes the checked path, which names what is wrong — never
+        # a broadcast.
+        try:
+            fast = q.shape == sn and dq.shape == sn and dq_c.shape == sn and r.shape == sm and dr.shape == sm and ddr.shape == sm
+        except AttributeError:
+            fast = False
+        if not fast:
+            n, m = self.n, self.m
             q, dq, dq_c = (_vector(val, n, name) for val, name in ((q, "q"), (dq, "dq"), (dq_c, "dq_c")))
             r, dr, ddr, dphi, ddphi = check_reference(ref, m, n)
         np.concatenate((q, dq, dq_c, r, dr, ddr), out=self._head)
-        for value, view, name in ((dphi, self._views[6], "φ̇"), (ddphi, self._views[7], "φ̈")):
-            if value is None:
-                view.fill(0.0)
-            elif type(value) is np.ndarray and value.shape == (n,):
-                view[:] = value
-            else:
-                view[:] = _vector(value, n, f"null-space {name}")
+        if dphi is None:
+            if not self._dphi_zero:
+                self._views[6].fill(0.0)
+                self._dphi_zero = True
+        else:
+            self._views[6][:] = dphi if getattr(dphi, "shape", None) == sn else _vector(dphi, self.n, "null-space φ̇")
+            self._dphi_zero = False
+        if ddphi is None:
+            if not self._ddphi_zero:
+                self._views[7].fill(0.0)
+                self._ddphi_zero = True
+        else:
+            self._views[7][:] = ddphi if getattr(ddphi, "shape", None) == sn else _vector(ddphi, self.n, "null-space φ̈")
+            self._ddphi_zero = False
         rc = self._step_fn(*self._ptrs)
         if rc:
             raise self._fail(rc)
@@ -302,13 +313,19 @@ class GeneratedCombinedLaw:
                 f"Use the NumPy law with damping=λ > 0 for a damped inverse",
                 condition_number=float(kappa) if kappa > 0 else math.inf,
             )
+        return o
+
+    def step(self, q: Array, dq: Array, dq_c: Array, ref: Reference) -> GeneratedStep:
+        """One controller step (see the module docstring); inputs as for the NumPy controller."""
+        n, m = self.n, self.m
+        o = self.evaluate(q, dq, dq_c, ref)
         return GeneratedStep(o[:n], o[n : 2 * n], o[2 * n : 3 * n], o[3 * n : 3 * n + m], o[3 * n + m : 3 * n + 2 * m])
 
     def projection(self, q: Array, dq: Array) -> tuple[Array, Array, Array]:
         """J# (n, m), N (n, n), Ṅ (n, n) at (q, q̇), from the generated code."""
         n, m = self.n, self.m
-        self._proj_in[:n] = q
-        self._proj_in[n : 2 * n] = dq
+        self._proj_in[:n] = _vector(q, n, "q")
+        self._proj_in[n : 2 * n] = _vector(dq, n, "dq")
         self._proj_in[2 * n] = self._k
         rc = self._proj_fn(self._proj_in.ctypes.data, self._proj_out.ctypes.data)
         if rc:

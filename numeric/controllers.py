@@ -90,12 +90,14 @@ class TorqueController:
         self.law = _AccelerationLaw(model, _as_weight(weight, k), gains, damping, max_condition)
         self._gen = _generated(model, self.law.weight, gains, 1.0, backend, damping, coriolis_velocity="measured", max_condition=max_condition)
         self.backend = "numpy" if self._gen is None else "generated"
+        self._n, self._m = model.n, model.m
 
     def command(self, q: Any, dq: Any, ref: Reference) -> Command:
         """The torques of Eq. 24 for the measured (q, q̇)."""
         if self._gen is not None:
-            out = self._gen.step(q, dq, dq, ref)
-            return Command(out.tau, None, out.e, out.x, out.ddq_c)
+            n, m = self._n, self._m
+            o = self._gen.evaluate(q, dq, dq, ref)
+            return Command(o[n : 2 * n], None, o[3 * n : 3 * n + m], o[3 * n + m : 3 * n + 2 * m], o[:n])
         n = self.law.n
         q, dq = _state(q, n, "q"), _state(dq, n, "dq")
         ddq_c, H, Cdq, g, x, e = self.law.evaluate(q, dq, ref)
@@ -164,16 +166,17 @@ class CombinedController:
             coriolis_velocity=coriolis_velocity, resync=resync, max_condition=max_condition,
         )
         self.backend = "numpy" if self._gen is None else "generated"
+        self._n, self._m = model.n, model.m
         self.dq_c: Array | None = None
 
     def command(self, q: Any, dq: Any, dq_c: Any, ref: Reference) -> Command:
         """Eq. 10's arm torques and the next integrator state, from the current one ``dq_c``."""
         nv = self.law.nv
         if self._gen is not None:
-            out = self._gen.step(q, dq, dq_c, ref)
-            tau = out.tau
-            tau[:nv] = 0.0
-            return Command(tau, out.dq_c_next[:nv], out.e, out.x, out.ddq_c, out.dq_c_next)
+            n, m = self._n, self._m
+            o = self._gen.evaluate(q, dq, dq_c, ref)
+            o[n : n + nv] = 0.0  # the platform rows of τ: the platform takes q̇_vc instead
+            return Command(o[n : 2 * n], o[2 * n : 2 * n + nv], o[3 * n : 3 * n + m], o[3 * n + m : 3 * n + 2 * m], o[:n], o[2 * n : 3 * n])
         n = self.law.n
         q, dq, dq_c = _state(q, n, "q"), _state(dq, n, "dq"), _state(dq_c, n, "dq_c")
         ddq_c, H, Cdq, g, x, e = self.law.evaluate(q, dq, ref)
