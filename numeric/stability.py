@@ -16,8 +16,8 @@ form, so v decreases strictly when S is positive definite (**full** test). Since
 
 .. math:: \\dot v = -z^T B^T S B\\, z \\le -2\\lambda_{\\min}(B^T S B)\\, v,
 
-so :math:`\\lambda_{\\min}(B^T S B)` is a guaranteed decay rate of v (and of the full test's
-:math:`\\lambda_{\\min}` of :math:`L^{-1} S L^{-T}`, :math:`W = L L^T`).
+so :math:`v(t) \\le v(0)\\,e^{-2\\lambda t}` with λ the smallest :math:`\\lambda_{\\min}(B^T S B)` along
+the way (on all of R^n: :math:`\\lambda_{\\min}(L^{-1} S L^{-T})`, :math:`W = L L^T`).
 
 **K_n = k_n I.** :math:`S = k_n W - \\frac12\\dot W` (symmetric), positive definite iff
 
@@ -56,7 +56,7 @@ one of its vertices; each vertex and its negative are evaluated by one eigendeco
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any, Sequence
+from typing import Any
 
 import numpy as np
 

@@ -12,7 +12,6 @@ import scipy.linalg
 from numeric import load_model
 from numeric.closed_loop import ClosedLoop, Reference, end_effector_force, simulate
 from numeric.linear_analysis import force_response, task_error_system
-from numeric.projectors import project
 from numeric.stability import bounds_along, lyapunov_metric, null_basis
 from symbolic import GainError, StateError
 
