@@ -4,7 +4,8 @@ Both sides compute the same thing from (q, q̇, q̇_c) and a reference: the mode
 weight of Section 5.1.1, J# (Eq. 5), N (Eq. 6), Ṅ, the laws of Eqs. 7–8, q̈_c (Eq. 4) and Eq. 10's
 τ_t with the commanded velocity in the C term. The generated side is one call of
 :class:`numeric.controller_codegen.GeneratedCombinedLaw` from Python (its input checks
-included); the baseline evaluates the model with Pinocchio (``crba``, ``nonLinearEffects``,
+included, through :meth:`~numeric.controller_codegen.GeneratedCombinedLaw.evaluate`); the
+baseline evaluates the model with Pinocchio (``crba``, ``nonLinearEffects``,
 ``computeCoriolisMatrix`` with Ḣ = C + Cᵀ, the frame Jacobian, its time variation and the
 frame's classical acceleration for J̇ q̇) and the rest with NumPy, written here independently
 of :mod:`numeric.projectors`. The bench checks that the two agree before it times them.
@@ -86,17 +87,32 @@ def pinocchio_combined_step(robot: "RobotSpec | str", gains: Gains, period: floa
     return step
 
 
+def _interleaved_us(fns: dict[str, Callable[[], Any]], calls: dict[str, int], repeats: int) -> dict[str, float]:
+    """Median µs a call of each function, their batches interleaved so that a load change on a
+    shared machine falls on all of them alike (the ratio is what the bench reports)."""
+    import timeit
+
+    for name, fn in fns.items():  # warm caches and branch predictors
+        for _ in range(min(calls[name], 200)):
+            fn()
+    samples: dict[str, list[float]] = {name: [] for name in fns}
+    for _ in range(repeats):
+        for name, fn in fns.items():
+            samples[name].append(timeit.timeit(fn, number=calls[name]) / calls[name] * 1e6)
+    return {name: float(np.median(v)) for name, v in samples.items()}
+
+
 def bench_controller_step(robot: "RobotSpec | str" = "paper", calls: int = 2000, repeats: int = 15) -> dict[str, Any]:
     """Median µs of one combined-controller step: generated C vs Pinocchio + NumPy.
 
     Returns:
         ``{"generated": µs, "pinocchio_numpy": µs, "ratio": pinocchio_numpy / generated,
-        "target_ratio": 8.0, "noop_ctypes": µs of a no-op ctypes call (the floor),
-        "max_rel_difference": between the two at the benchmarked state}``.
+        "target_ratio": 8.0, "generated_c_only": µs of the bare ctypes call of the generated
+        function (no input copies or checks), "noop_ctypes": µs of a no-op ctypes call (the floor),
+        "max_rel_difference": between the two at the benchmarked state}``. Batches of the calls are
+        interleaved (see :func:`_interleaved_us`).
     """
     import ctypes
-
-    from .bench import median_us
 
     spec = load_robot(robot)
     gains, period = Gains(), 1e-3
@@ -119,13 +135,24 @@ def bench_controller_step(robot: "RobotSpec | str" = "paper", calls: int = 2000,
 
     noop = ctypes.CDLL(None).abs  # libc's abs: the cost of crossing into C and back
     noop.argtypes, noop.restype = (ctypes.c_int,), ctypes.c_int
-    generated = median_us(lambda: law.step(q, dq, dq_c, ref), calls=calls, repeats=repeats)
-    pinocchio_numpy = median_us(lambda: baseline(q, dq, dq_c, ref), calls=max(calls // 10, 50), repeats=repeats)
+    raw, ptrs = law._step_fn, law._ptrs
+    times = _interleaved_us(
+        {
+            # evaluate(): the flat-array call the simulation uses (step() only adds named slices).
+            "generated": lambda: law.evaluate(q, dq, dq_c, ref),
+            "pinocchio_numpy": lambda: baseline(q, dq, dq_c, ref),
+            "generated_c_only": lambda: raw(*ptrs),
+            "noop_ctypes": lambda: noop(1),
+        },
+        {"generated": calls, "pinocchio_numpy": max(calls // 10, 20), "generated_c_only": calls, "noop_ctypes": calls},
+        repeats,
+    )
     return {
-        "generated": generated,
-        "pinocchio_numpy": pinocchio_numpy,
-        "ratio": pinocchio_numpy / generated,
+        "generated": times["generated"],
+        "pinocchio_numpy": times["pinocchio_numpy"],
+        "ratio": times["pinocchio_numpy"] / times["generated"],
         "target_ratio": 8.0,
-        "noop_ctypes": median_us(lambda: noop(1), calls=calls, repeats=repeats),
+        "generated_c_only": times["generated_c_only"],
+        "noop_ctypes": times["noop_ctypes"],
         "max_rel_difference": diff,
     }
