@@ -52,8 +52,11 @@ def cache_root() -> Path:
 
 def is_shipped(spec: RobotSpec) -> bool:
     """True when ``spec`` was read from a robot file that ships with the toolkit."""
+    # Only the file itself counts: a robot derived from a shipped one (scaled masses, a
+    # source such as "…/paper.toml (masses x1.2)") is a robot of its own, with its own code.
     try:
-        return Path(spec.source).resolve().parent == ROBOTS_DIR
+        path = Path(spec.source)
+        return path.is_file() and path.resolve().parent == ROBOTS_DIR.resolve()
     except (OSError, ValueError):
         return False
 

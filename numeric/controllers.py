@@ -23,7 +23,7 @@ from typing import Any
 import numpy as np
 
 from symbolic.errors import ScenarioError, StateError
-from symbolic.robot import RobotSpec, load_robot, robot_from_dict
+from symbolic.robot import RobotSpec, load_robot
 
 from .control_laws import Gains, Reference
 from .controller_base import CONTROLLERS, CORIOLIS_VELOCITIES, Array, Command, _AccelerationLaw, _as_weight, _check_options, _generated, _state
@@ -58,10 +58,6 @@ def controller_model(robot: "str | RobotSpec | Any", mass_scale: float = 1.0, ba
     if mass_scale == 1.0:
         return load_model(spec, backend)
     scaled = spec.with_scaled_masses(mass_scale)
-    # with_scaled_masses keeps a source like ".../robots/paper.toml (masses x1.2)", which
-    # numeric.build takes for a shipped robot (its parent is the robots folder) and then refuses
-    # to generate; a "<...>" source sends the scaled robot to the cache, where it belongs.
-    scaled = robot_from_dict(scaled.to_dict(), source=f"<{spec.name} with masses x{mass_scale:g}>")
     return load_model(scaled, backend)
 
 

@@ -11,13 +11,13 @@ from typing import Any, Callable
 
 HELP = "speed figures (derive, model evaluation, controller step, simulation), each beside its baseline in one run"
 
-# figure name -> (module, function, keyword arguments that take the robot). Each function
+# figure name -> (module, function). Each function takes the robot and
 # measures its figure and its baseline side by side and returns a number or a dict.
 SECTIONS: dict[str, tuple[str, str]] = {
     "derive_s": ("numeric.bench", "bench_derive"),
     "derive_scaling": ("numeric.bench", "bench_derive_scaling"),
     "model_eval_us": ("numeric.bench", "bench_model_eval"),
-    "controller_step_us": ("numeric.controller_codegen", "bench_controller_step"),
+    "controller_step_us": ("numeric.controller_bench", "bench_controller_step"),
     "sim_realtime_factor": ("sim.bench", "bench_sim_realtime"),
 }
 
