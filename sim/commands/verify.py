@@ -1,17 +1,148 @@
-"""``combined-control verify``: not yet built (see the open issues)."""
+"""``combined-control verify``: the identity, consistency and stability checks, and the proofs.
+
+JSON (with ``--json``, one object on stdout)::
+
+    {"robot": str, "passed": bool,
+     "checks": [{"name", "weight", "method", "expect", "max_residual", "tolerance", "samples", "passed"}, ...],
+     "lyapunov": {weight: {"kn_bound_full": float, "kn_bound_null": float}, ...},
+     "proofs": [{"name": str, "verdict": str}, ...]}
+
+``passed`` is true when every check's verdict is its expected outcome and every proof reached
+its expected verdict; the exit code is then 0, else 1 (2 for bad input, as for every command).
+"""
 
 from __future__ import annotations
 
 import argparse
+import json
+import math
 import sys
+import time
+from typing import Any
 
-HELP = "verify (not yet built)"
+HELP = "identity, dynamic-consistency and stability checks and the paper's proofs; exit 1 if any verdict is unexpected"
+
+
+def _positive_float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a positive number, got {text!r}") from None
+    if not (math.isfinite(value) and value > 0):
+        raise argparse.ArgumentTypeError(f"must be a positive finite number, got {text!r}")
+    return value
+
+
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a positive integer, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be a positive integer, got {text!r}")
+    return value
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    pass
+    p.add_argument("--robot", default="paper", help="a shipped robot's name or a robot file's path (default: paper)")
+    p.add_argument("--json", action="store_true", help="print one JSON object on stdout and nothing else there")
+    p.add_argument("--speed", type=_positive_float, default=1.0, metavar="S",
+                   help="joint speeds up to S (rad/s, m/s) in the sampled states and the K_n bounds (default 1.0)")
+    p.add_argument("--samples", type=_positive_int, default=None, metavar="N",
+                   help="random float states (default 10000; near-singular states are added)")
+    p.add_argument("--lyapunov-states", type=_positive_int, default=None, metavar="N",
+                   help="configurations for the K_n bounds (default 2000)")
+    p.add_argument("--seed", type=int, default=0, help="seed of every sampled state (default 0)")
+    p.add_argument("--states", action="store_true",
+                   help="with --json, add worst_state, largest_residual, largest_state and note to each check")
+    p.add_argument("--no-proofs", action="store_true", help="skip proofs.run_all()")
+
+
+# Configurations for the Lyapunov suprema: each costs n Ḣ evaluations and one eigensolve per
+# speed-box vertex; 2000 keep the paper robot's bounds within a few seconds.
+LYAPUNOV_STATES = 2000
+
+
+def _lyapunov(model: Any, weights: dict[str, Any], states: int, speed: float, seed: int) -> tuple[dict[str, Any], list[str]]:
+    """Per weight kn_bound_full / kn_bound_null from numeric.stability.kn_bounds (None if it fails)."""
+    from symbolic.errors import CombinedControlError
+
+    problems: list[str] = []
+    try:
+        from numeric.stability import kn_bounds
+    except ImportError as exc:
+        return {}, [f"numeric.stability.kn_bounds is not available ({exc}): no K_n bounds"]
+    out: dict[str, Any] = {}
+    for label, weight in weights.items():
+        try:
+            b = kn_bounds(model, [weight], states, dq_max=speed, seed=seed)[weight.name]
+            # None where a bound does not exist (e.g. no null space of J_t when n_t = m).
+            out[label] = {k: None if b.get(k) is None or not math.isfinite(b[k]) else float(b[k]) for k in ("kn_bound_full", "kn_bound_null")}
+        except CombinedControlError as exc:
+            out[label] = {"kn_bound_full": None, "kn_bound_null": None}
+            problems.append(f"K_n bounds of the {label} weight: {exc}")
+    return out, problems
+
+
+def _proofs(spec: Any) -> tuple[list[Any], list[str]]:
+    try:
+        import proofs
+    except ImportError as exc:
+        return [], [f"the proofs package cannot be imported ({exc})"]
+    run_all = getattr(proofs, "run_all", None)
+    if run_all is None:
+        return [], ["proofs.run_all() does not exist yet: no proofs were run"]
+    return list(run_all(spec)), []
 
 
 def run(args: argparse.Namespace) -> int:
-    print("combined-control verify: not yet built", file=sys.stderr)
-    return 3
+    from numeric import load_model
+    from numeric.checks import DEFAULT_SAMPLES, default_weights, format_table, run_checks
+
+    start = time.perf_counter()
+    model = load_model(args.robot)
+    weights = default_weights()
+    results = run_checks(model, weights, samples=args.samples or DEFAULT_SAMPLES, seed=args.seed, speed=args.speed)
+    t_checks = time.perf_counter() - start
+    lyap, problems = _lyapunov(model, weights, args.lyapunov_states or LYAPUNOV_STATES, args.speed, args.seed)
+    t_lyap = time.perf_counter() - start - t_checks
+    proof_results, more = ([], []) if args.no_proofs else _proofs(model.spec)
+    problems += more
+    t_proofs = time.perf_counter() - start - t_checks - t_lyap
+    passed = all(r.passed for r in results) and all(bool(p.ok) for p in proof_results)
+    elapsed = time.perf_counter() - start
+
+    if args.json:
+        doc = {
+            "robot": model.spec.name,
+            "passed": passed,
+            "checks": [r.to_dict(states=args.states) for r in results],
+            "lyapunov": lyap,
+            "proofs": [{"name": p.name, "verdict": p.verdict} for p in proof_results],
+        }
+        print(json.dumps(doc, indent=1, allow_nan=False))
+    else:
+        spec = model.spec
+        print(f"robot {spec.name!r} ({spec.source}): n={spec.n} (platform {spec.nv}, arm {spec.nt}), m={spec.m}")
+        print()
+        print(format_table(results))
+        print()
+        print(f"K_n bounds (K_n = k_n I, joint speeds up to {args.speed:g}): k_n must exceed")
+        for label, b in lyap.items():
+            full = "n/a" if b["kn_bound_full"] is None else f"{b['kn_bound_full']:.4g}"
+            null = "n/a" if b["kn_bound_null"] is None else f"{b['kn_bound_null']:.4g}"
+            print(f"  {label:10s} full space {full:>10s}   null space {null:>10s}")
+        if proof_results:
+            print()
+            print("proofs:")
+            for p in proof_results:
+                mark = "ok" if p.ok else f"UNEXPECTED (expected {getattr(p, 'expected_verdict', '?')})"
+                print(f"  {p.name:40s} {p.verdict:24s} {mark}")
+        print()
+        failed = [r for r in results if not r.passed]
+        print(f"{len(results) - len(failed)}/{len(results)} checks as expected; "
+              f"{'PASSED' if passed else 'FAILED'} in {elapsed:.1f} s "
+              f"(checks {t_checks:.1f} s, K_n bounds {t_lyap:.1f} s, proofs {t_proofs:.1f} s)")
+    for line in problems:
+        print(f"combined-control verify: {line}", file=sys.stderr)
+    return 0 if passed else 1
