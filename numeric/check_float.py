@@ -24,6 +24,8 @@ __all__ = [
     "near_singular_states",
     "evaluate_states",
     "float_checks",
+    "claim_residuals",
+    "kappa_limit",
     "SCALED_MARGIN",
 ]
 
@@ -154,16 +156,16 @@ def kappa_limit(n: int) -> float:
     return 1e-3 / (SAFETY * n * EPS)
 
 
-def _weight_records(weight: Weight, s: FloatSample) -> list[CheckResult]:
+def claim_residuals(weight: Weight, s: FloatSample) -> dict[str, tuple[Array, Array]]:
+    """Per state, each claim's relative residual ρ and the condition number κ its tolerance uses.
+
+    Evaluated in the weight's equilibrated frame (:func:`_frame`). States where J W⁻¹ Jᵀ is
+    singular must have been removed (see :func:`kappa_limit`).
+
+    Returns:
+        claim name -> (ρ, κ), arrays over the states; the tolerance is c n ε κ (c = SAFETY).
+    """
     n, m, nv = s.n, s.m, s.nv
-    B = weight.solve(s.H, _T(s.J), nv)
-    kM_all = np.asarray(condition_number(0.5 * (s.J @ B + _T(s.J @ B))))
-    keep = kM_all <= kappa_limit(n)
-    dropped = int((~keep).sum())
-    note = f"{dropped} state(s) with κ(J W⁻¹ Jᵀ) > {kappa_limit(n):.2g} (J singular under this weight) left out" if dropped else ""
-    s = s.subset(keep)
-    if len(s.Q) == 0:
-        return []
     p = projection(weight, s.H, s.J, nv=nv, max_condition=np.inf)
     D = _frame(weight, s)
     Dr, Dc = D[:, :, None], D[:, None, :]  # scale rows, scale columns
@@ -172,7 +174,6 @@ def _weight_records(weight: Weight, s: FloatSample) -> list[CheckResult]:
     J, Jp, N = s.J * Dc, p.Jpinv / Dr, p.N / Dr * Dc
     H = s.H * Dr * Dc
     kM = np.asarray(p.condition_number)
-    c = SAFETY * n * EPS
     nJ, nJp, nN = _fro(J), _fro(Jp), _fro(N)
     eye_m = np.eye(m)
     if weight.invertible:
@@ -207,7 +208,21 @@ def _weight_records(weight: Weight, s: FloatSample) -> list[CheckResult]:
     rows.append(("torque_dynamic_consistency", _fro(J @ Y) / (nJ * _fro(Y)), k + kH))
     # J# has zero platform rows: the arm alone does the task.
     rows.append(("subsystem_separation", _fro(Jp[:, :nv, :]) / nJp, k))
-    return [_record(name, weight.name, rho, c * kap, s, note) for name, rho, kap in rows]
+    return {name: (rho, kap) for name, rho, kap in rows}
+
+
+def _weight_records(weight: Weight, s: FloatSample) -> list[CheckResult]:
+    n = s.n
+    B = weight.solve(s.H, _T(s.J), s.nv)
+    kM_all = np.asarray(condition_number(0.5 * (s.J @ B + _T(s.J @ B))))
+    keep = kM_all <= kappa_limit(n)
+    dropped = int((~keep).sum())
+    note = f"{dropped} state(s) with κ(J W⁻¹ Jᵀ) > {kappa_limit(n):.2g} (J singular under this weight) left out" if dropped else ""
+    s = s.subset(keep)
+    if len(s.Q) == 0:
+        return []
+    c = SAFETY * n * EPS
+    return [_record(name, weight.name, rho, c * kap, s, note) for name, (rho, kap) in claim_residuals(weight, s).items()]
 
 
 def _scaled_record(weight: ScaledWeight, s: FloatSample) -> CheckResult:
