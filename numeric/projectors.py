@@ -41,6 +41,7 @@ from dataclasses import dataclass
 from typing import Any, Callable
 
 import numpy as np
+from scipy.linalg import lapack as _lapack
 
 from symbolic.errors import GainError, SingularityError, StateError
 
@@ -64,7 +65,7 @@ MAX_CONDITION = 1.0 / math.sqrt(_EPS)
 
 
 def _T(A: Array) -> Array:
-    return np.swapaxes(A, -1, -2)
+    return A.swapaxes(-1, -2)
 
 
 @dataclass(frozen=True)
@@ -103,6 +104,12 @@ def _damping(damping: float | None) -> float:
 
 def _eig_extremes(M: Array) -> tuple[Array, Array]:
     """Smallest and largest eigenvalue of symmetric M (closed form for 2 × 2: the common case)."""
+    if M.shape == (2, 2):
+        # One 2 × 2 matrix: Python floats are several times faster than 0-d arrays.
+        (a, b), (_, d) = M.tolist()
+        mean, rad = 0.5 * (a + d), math.hypot(0.5 * (a - d), b)
+        hi_f = mean + rad
+        return ((a * d - b * b) / hi_f if hi_f > 0 else mean - rad), hi_f  # type: ignore[return-value]
     if M.shape[-1] == 2:
         a, b, d = M[..., 0, 0], M[..., 0, 1], M[..., 1, 1]
         mean = 0.5 * (a + d)
@@ -125,24 +132,26 @@ def condition_number(M: Array) -> Any:
 
 def _inverse_from_B(
     J: Array, B: Array, lam: float, max_condition: float, label: str
-) -> tuple[Array, Array, Any, Any]:
-    """J# = B (J B + λ²I)⁻¹ with the singularity policy; returns J#, M_λ, κ(M), ‖I − J J#‖₂."""
+) -> tuple[Array, Callable[[Array], Array], Any, Any]:
+    """J# = B (J B + λ²I)⁻¹ with the singularity policy; returns J#, X ↦ M_λ⁻¹X, κ(M), ‖I − J J#‖₂."""
     m = J.shape[-2]
     M = J @ B
     M = 0.5 * (M + _T(M))  # symmetric in exact arithmetic; make the rounding symmetric too
-    lo, hi = _eig_extremes(M)
+    lo_a, hi_a = _eig_extremes(M)
+    lo: Any = lo_a
     lam2 = lam * lam
+    worst: float
     if M.ndim == 2:
         # One state (the controller's step): plain floats, no array machinery.
-        lo, hi = float(lo), float(hi)
+        lo, hi = float(lo_a), float(hi_a)
         kappa: Any = hi / lo if lo > 0 else math.inf
         worst = (hi + lam2) / (lo + lam2) if lo + lam2 > 0 else math.inf
         err: Any = lam2 / (lo + lam2) if lam else 0.0
         where = ""
     else:
         with np.errstate(divide="ignore", invalid="ignore"):
-            kappa = np.where(lo > 0, hi / np.where(lo > 0, lo, 1.0), np.inf)
-            kappa_d = np.where(lo + lam2 > 0, (hi + lam2) / np.where(lo + lam2 > 0, lo + lam2, 1.0), np.inf)
+            kappa = np.where(lo > 0, hi_a / np.where(lo > 0, lo, 1.0), np.inf)
+            kappa_d = np.where(lo + lam2 > 0, (hi_a + lam2) / np.where(lo + lam2 > 0, lo + lam2, 1.0), np.inf)
             err = lam2 / (lo + lam2) if lam else np.zeros_like(lo)
         kappa_d = np.where(np.isnan(kappa_d), np.inf, kappa_d)
         worst = float(np.max(kappa_d))
@@ -156,8 +165,21 @@ def _inverse_from_B(
             condition_number=worst,
         )
     Md = M + lam2 * np.eye(m) if lam else M
-    Jpinv = _T(np.linalg.solve(Md, _T(B)))
-    return Jpinv, Md, kappa, err
+    if Md.ndim == 2:
+        solve_M = _spd_solver(Md, label)
+    else:
+        def solve_M(X: Array) -> Array:
+            return np.linalg.solve(Md, X)
+    Jpinv = _T(solve_M(_T(B)))
+    return Jpinv, solve_M, kappa, err
+
+
+def _spd_solver(Md: Array, label: str) -> Callable[[Array], Array]:
+    """X ↦ M_λ⁻¹X by a Cholesky factorisation of the small SPD matrix M_λ (LAPACK, one state)."""
+    L, info = _lapack.dpotrf(Md, lower=1, clean=1)
+    if info != 0:
+        raise SingularityError(f"J W⁻¹ Jᵀ under the {label} weight is singular (not positive definite)", condition_number=math.inf)
+    return lambda X: _lapack.dpotrs(L, X, lower=1)[0]
 
 
 def _check_J(J: Array, n: int | None = None) -> None:
@@ -205,10 +227,10 @@ def null_space_projector(J: Array, Jpinv: Array) -> Array:
     return np.eye(n) - Jpinv @ J
 
 
-def _ndot(J: Array, Jdot: Array, Jpinv: Array, B: Array, Bdot: Array, Md: Array) -> Array:
+def _ndot(J: Array, Jdot: Array, Jpinv: Array, B: Array, Bdot: Array, solve_M: Callable[[Array], Array]) -> Array:
     """Ṅ = −(J̇#J + J#J̇) with J̇# = (Ḃ − J#(J̇B + JḂ)) M_λ⁻¹ (module docstring)."""
     Mdot = Jdot @ B + J @ Bdot
-    Jpinv_dot = _T(np.linalg.solve(Md, _T(Bdot - Jpinv @ Mdot)))
+    Jpinv_dot = _T(solve_M(_T(Bdot - Jpinv @ Mdot)))
     return -(Jpinv_dot @ J + Jpinv @ Jdot)
 
 
@@ -241,7 +263,7 @@ def null_space_projector_dot(
     Md = 0.5 * (Md + _T(Md))
     if lam:
         Md = Md + lam * lam * np.eye(J.shape[-2])
-    return _ndot(J, Jdot, Jpinv, B, Bdot, Md)
+    return _ndot(J, Jdot, Jpinv, B, Bdot, lambda X: np.linalg.solve(Md, X))
 
 
 def projection(
@@ -274,7 +296,7 @@ def projection(
     lam = _damping(damping)
     solve: Callable[[Array], Array] = weight.factor(H, nv)
     B = solve(_T(J))
-    Jpinv, Md, kappa, err = _inverse_from_B(J, B, lam, max_condition, weight.name)
+    Jpinv, solve_M, kappa, err = _inverse_from_B(J, B, lam, max_condition, weight.name)
     N = np.eye(J.shape[-1]) - Jpinv @ J
     Ndot = None
     if Jdot is not None:
@@ -284,7 +306,7 @@ def projection(
             if Hdot is None:
                 raise StateError(f"Ṅ under the {weight.name} weight needs Ḣ: pass Hdot")
             Bdot = solve(_T(Jdot) - weight.rate(H, Hdot, nv) @ B)
-        Ndot = _ndot(J, Jdot, Jpinv, B, Bdot, Md)
+        Ndot = _ndot(J, Jdot, Jpinv, B, Bdot, solve_M)
     return Projection(Jpinv=Jpinv, N=N, Ndot=Ndot, condition_number=kappa, damping=lam, task_error=err, weight=weight.name)
 
 
@@ -312,3 +334,45 @@ def project(
     Jdot = model.Jdot(q, dq)
     Hdot = None if weight.constant else model.Hdot(q, dq)
     return projection(weight, H, J, Jdot, Hdot, model.nv, damping, max_condition)
+
+
+def _explicit_baseline(model: Any, weight: Weight, q: Array, dq: Array, h: float = 1e-6) -> tuple[Array, Array, Array]:
+    """The textbook way, for the bench only: explicit inverses, Ṅ by central differences."""
+
+    def n_at(x: Array) -> tuple[Array, Array]:
+        H, J = model.H(x), model.J(x)
+        A = weight.inverse(H, model.nv) if not weight.invertible else np.linalg.inv(weight.matrix(H, model.nv))
+        Jp = A @ J.T @ np.linalg.inv(J @ A @ J.T)
+        return Jp, np.eye(model.n) - Jp @ J
+
+    Jp, N = n_at(q)
+    Ndot = (n_at(q + h * dq)[1] - n_at(q - h * dq)[1]) / (2 * h)
+    return Jp, N, Ndot
+
+
+def bench_project(robot: Any = "paper", calls: int = 2000, seed: int = 0) -> dict[str, Any]:
+    """Median µs of :func:`project` (J#, N, analytic Ṅ) per weight, beside the textbook baseline
+    (explicit inverses, Ṅ by central differences), measured in the same run at the same states."""
+    import time
+
+    from .model import load_model
+    from .weights import WEIGHTS
+
+    model = load_model(robot)
+    rng = np.random.default_rng(seed)
+    Q = rng.uniform(-np.pi, np.pi, (calls, model.n))
+    DQ = rng.uniform(-1.0, 1.0, (calls, model.n))
+    out: dict[str, Any] = {}
+    for name in WEIGHTS:
+        w = weight_by_name(name)
+        ours, base = np.empty(calls), np.empty(calls)
+        for i in range(calls):
+            t0 = time.perf_counter_ns()
+            project(model, w, Q[i], DQ[i], max_condition=np.inf)
+            t1 = time.perf_counter_ns()
+            _explicit_baseline(model, w, Q[i], DQ[i])
+            t2 = time.perf_counter_ns()
+            ours[i], base[i] = (t1 - t0) / 1e3, (t2 - t1) / 1e3
+        out[name] = {"project_us": float(np.median(ours)), "baseline_us": float(np.median(base)),
+                     "ratio": float(np.median(base) / np.median(ours))}
+    return out

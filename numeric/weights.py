@@ -35,6 +35,7 @@ from abc import ABC, abstractmethod
 from typing import Any, Callable
 
 import numpy as np
+from scipy.linalg import lapack as _lapack
 
 from symbolic.errors import WeightError
 
@@ -74,24 +75,36 @@ def _check_H(H: Array, nv: int) -> int:
 
 
 def _T(A: Array) -> Array:
-    return np.swapaxes(A, -1, -2)
+    return A.swapaxes(-1, -2)
 
 
 def spd_factor(A: Array, what: Callable[[], str]) -> Array:
-    """The Cholesky factor L (A = LLᵀ) of a symmetric positive definite A (or a stack).
+    """The Cholesky factor L (A = LLᵀ, lower) of a symmetric positive definite A (or a stack).
+
+    One matrix goes straight to LAPACK's ``dpotrf`` (~1 µs; ``np.linalg.cholesky`` spends
+    ~4 µs in its wrapper, which matters at one call per control step); a stack to NumPy.
 
     Raises:
         WeightError: A is not positive definite; ``what()`` names A in the message.
     """
-    try:
-        return np.linalg.cholesky(A)
-    except np.linalg.LinAlgError:
-        lam = np.linalg.eigvalsh(A).min()
-        raise WeightError(f"{what()} is not positive definite (smallest eigenvalue {lam:.3g}); it must be") from None
+    if A.ndim == 2:
+        L, info = _lapack.dpotrf(A, lower=1, clean=1)
+        if info == 0:
+            return L  # type: ignore[no-any-return]
+    else:
+        try:
+            return np.linalg.cholesky(A)
+        except np.linalg.LinAlgError:
+            pass
+    lam = np.linalg.eigvalsh(A).min()
+    raise WeightError(f"{what()} is not positive definite (smallest eigenvalue {lam:.3g}); it must be")
 
 
 def cholesky_solve(L: Array, X: Array) -> Array:
-    """A⁻¹X from the Cholesky factor L of A: two solves, Ly = X then Lᵀz = y."""
+    """A⁻¹X from the Cholesky factor L of A: two triangular solves, Ly = X then Lᵀz = y."""
+    if L.ndim == 2 and X.ndim == 2:
+        Z, _ = _lapack.dpotrs(L, X, lower=1)
+        return Z  # type: ignore[no-any-return]
     return np.linalg.solve(_T(L), np.linalg.solve(L, X))
 
 
@@ -257,7 +270,7 @@ class SelectionWeight(Weight):
         return out
 
 
-def scaled_weight_bound(H: Array, nv: int = PLATFORM_JOINTS) -> Array:
+def scaled_weight_bound(H: Array, nv: int = PLATFORM_JOINTS) -> Any:
     """The k above which the scaled weight is positive definite: λ_max(H_t⁻¹ H_tv H_v⁻¹ H_vt).
 
     By the Schur complement, W = [[H_v, H_vt], [H_tv, k H_t]] with H_v ≻ 0 is positive definite
