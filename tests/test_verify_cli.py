@@ -111,3 +111,21 @@ def test_proofs_are_listed_by_name_and_verdict_when_the_package_has_them(capsys)
         pytest.skip("proofs.run_all() is not there yet")
     _, doc = run_json(capsys, "--samples", "300", "--lyapunov-states", "50")
     assert doc["proofs"] and all(set(p) == {"name", "verdict"} for p in doc["proofs"])
+
+
+def test_a_proof_with_an_unexpected_verdict_or_a_crash_fails_verify(capsys, monkeypatch):
+    import types
+
+    import proofs
+
+    fake = types.SimpleNamespace(name="eq20_selection", verdict="refuted", expected_verdict="proved", ok=False)
+    monkeypatch.setattr(proofs, "run_all", lambda robot="paper": [fake], raising=False)
+    code, doc = run_json(capsys, "--samples", "300", "--lyapunov-states", "50")
+    assert code == 1 and doc["proofs"] == [{"name": "eq20_selection", "verdict": "refuted"}]
+
+    def broken(robot="paper"):
+        raise RuntimeError("step 3 did not simplify")
+
+    monkeypatch.setattr(proofs, "run_all", broken, raising=False)
+    code, doc = run_json(capsys, "--samples", "300", "--lyapunov-states", "50")
+    assert code == 1 and "step 3 did not simplify" in doc["proofs"][0]["verdict"]

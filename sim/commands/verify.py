@@ -92,7 +92,21 @@ def _proofs(spec: Any) -> tuple[list[Any], list[str]]:
     run_all = getattr(proofs, "run_all", None)
     if run_all is None:
         return [], ["proofs.run_all() does not exist yet: no proofs were run"]
-    return list(run_all(spec)), []
+    try:
+        return list(run_all(spec)), []
+    except Exception as exc:  # a proof that cannot run is a failed verification, not a crash
+        return [_BrokenProof(f"{type(exc).__name__}: {exc}")], [f"proofs.run_all() raised {type(exc).__name__}: {exc}"]
+
+
+class _BrokenProof:
+    """Stands for the proofs when ``proofs.run_all()`` raised: reported, and never ok."""
+
+    name = "proofs.run_all"
+    ok = False
+    expected_verdict = "a verdict"
+
+    def __init__(self, error: str) -> None:
+        self.verdict = f"error ({error})"
 
 
 def run(args: argparse.Namespace) -> int:
