@@ -138,6 +138,15 @@ class Plant:
         # Divergence is ours to report: MuJoCo's automatic reset would replace the state that
         # went bad by the initial one before we could look at it.
         model.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_AUTORESET)
+        # Nothing can touch when no obstacle collides with the arm (every robot geom has
+        # contype 0 otherwise), and without joint ranges nothing else constrains: skipping the
+        # collision and constraint stages is a fifth of a step's cost and changes no result.
+        # Energy is not read by the plant.
+        if not collide:
+            model.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_CONTACT)
+            if all(link.limits is None for link in spec.arm):
+                model.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_CONSTRAINT)
+        model.opt.enableflags &= ~int(mujoco.mjtEnableBit.mjENBL_ENERGY)
         if platform == "velocity" and servo.limits:
             for j, limit in enumerate((servo.max_force, servo.max_force, servo.max_yaw_torque)):
                 if limit is not None:
@@ -173,7 +182,7 @@ class Plant:
                 Ht = H[nv:, nv:]
                 coupling = float(np.max(np.linalg.eigvals(np.linalg.solve(Ht, np.diag(np.diag(Ht)))).real))
                 self.arm_servo.check_step(self.physics_dt, coupling, what="arm joint servo")
-                p2, i2 = servo_actuators([f"q{i}" for i in range(1, self.nt + 1)], np.diag(Ht), self.arm_servo)
+                p2, i2 = servo_actuators([f"q{i}" for i in range(1, self.nt + 1)], [float(v) for v in np.diag(Ht)], self.arm_servo)
                 prop, integ = prop + p2, integ + i2
             out = prop + integ
         if self.arm_mode == "torque":

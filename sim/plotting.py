@@ -1,0 +1,125 @@
+"""Figures in the spirit of the paper's: task error against time, and a top view of the robot.
+
+The top view draws, as the paper's Figs. 7–13 and 19–22 do, the platform as a circle, the arm
+as straight segments, the reference circle (or point), the tool's path, the obstacles (green:
+seen by the sonar; red: hit by the arm) and walls, at a few chosen instants (light to dark).
+Matplotlib runs headless (Agg); nothing here is needed by a simulation.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import TYPE_CHECKING, Sequence
+
+import numpy as np
+from numpy.typing import NDArray
+
+from symbolic.robot import RobotSpec, load_robot
+
+if TYPE_CHECKING:
+    from matplotlib.axes import Axes
+
+    from .runner import SimResult
+
+__all__ = ["arm_points", "plot_result", "plot_top_view"]
+
+Array = NDArray[np.float64]
+
+
+def arm_points(spec: RobotSpec, q: Array) -> Array:
+    """World (x, y) of the platform centre, the arm base and every segment end (k + 2, 2)."""
+    x, y, yaw = q[0], q[1], q[2]
+    mx, my = spec.platform.mount
+    pts = [(x, y), (x + math.cos(yaw) * mx - math.sin(yaw) * my, y + math.sin(yaw) * mx + math.cos(yaw) * my)]
+    phi = yaw
+    for i, link in enumerate(spec.arm):
+        phi += q[3 + i]
+        px, py = pts[-1]
+        pts.append((px + link.length * math.cos(phi), py + link.length * math.sin(phi)))
+    return np.array(pts)
+
+
+def _instants(result: "SimResult", count: int) -> list[int]:
+    return sorted({int(round(i)) for i in np.linspace(0, len(result.t) - 1, count)})
+
+
+def plot_top_view(ax: "Axes", result: "SimResult", spec: RobotSpec, instants: Sequence[int] | None = None) -> None:
+    """Draw the top view of a run on ``ax`` (sample indices ``instants``, default four evenly spaced)."""
+    from matplotlib.patches import Circle as CirclePatch
+
+    idx = list(instants) if instants is not None else _instants(result, 4)
+    ax.plot(result.r[:, 0], result.r[:, 1], color="0.6", lw=1.0, ls="--", label="reference")
+    ax.plot(result.x[:, 0], result.x[:, 1], color="tab:blue", lw=1.0, label="tool")
+    ax.plot(result.q[:, 0], result.q[:, 1], color="tab:purple", lw=0.8, ls=":", label="platform centre")
+    for ob in result.obstacles:
+        colour = "tab:red" if ob.collides_with_arm else "tab:green"
+        ax.add_patch(CirclePatch(ob.center, ob.radius, color=colour, alpha=0.6))
+    span = np.concatenate([result.r, result.x, result.q[:, :2]] + [np.array([ob.center]) for ob in result.obstacles])
+    lo, hi = np.nanmin(span, axis=0) - 0.5, np.nanmax(span, axis=0) + 0.5
+    for w in result.walls:
+        nx, ny = w.normal
+        tx, ty = -ny, nx
+        ext = float(np.max(hi - lo))
+        p0 = np.array(w.point) - ext * np.array([tx, ty])
+        p1 = np.array(w.point) + ext * np.array([tx, ty])
+        ax.plot([p0[0], p1[0]], [p0[1], p1[1]], color="k", lw=2)
+        inside = [p0, p1, p1 - 0.08 * np.array([nx, ny]), p0 - 0.08 * np.array([nx, ny])]
+        ax.fill(*zip(*inside), color="0.5", alpha=0.4, hatch="//")
+    shades = np.linspace(0.3, 1.0, len(idx))
+    radius = spec.platform.radius
+    for shade, i in zip(shades, idx):
+        q = result.q[i]
+        if not np.isfinite(q).all():
+            continue
+        pts = arm_points(spec, q)
+        ax.add_patch(CirclePatch(pts[0], radius, fill=False, color="tab:purple", alpha=shade, lw=1.2))
+        ax.plot([pts[0, 0], pts[0, 0] + radius * math.cos(q[2])], [pts[0, 1], pts[0, 1] + radius * math.sin(q[2])],
+                color="tab:purple", alpha=shade, lw=0.8)
+        ax.plot(pts[1:, 0], pts[1:, 1], "-o", color="tab:orange", alpha=shade, lw=2, ms=3)
+        ax.annotate(f"{result.t[i]:.3g} s", pts[-1], fontsize=7, alpha=shade)
+    ax.set_aspect("equal")
+    ax.set_xlim(lo[0], hi[0])
+    ax.set_ylim(lo[1], hi[1])
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.legend(fontsize=7, loc="best")
+
+
+def plot_result(result: "SimResult", path: str | Path, robot: "RobotSpec | str | None" = None) -> Path:
+    """Write a PNG: task error ‖e‖ (and any contact force) against time, and the top view.
+
+    Args:
+        result: a :class:`sim.runner.SimResult`.
+        path: the PNG to write.
+        robot: the robot the result was run on (default: ``result.robot``).
+
+    Returns:
+        The path written.
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    spec = load_robot(robot if robot is not None else result.robot)
+    fig, (ax_e, ax_top) = plt.subplots(1, 2, figsize=(12, 5), gridspec_kw={"width_ratios": [1.2, 1]})
+    err_mm = 1e3 * np.hypot(result.e[:, 0], result.e[:, 1])
+    ax_e.plot(result.t, err_mm, color="tab:blue", label="‖e‖")
+    ax_e.set_xlabel("t [s]")
+    ax_e.set_ylabel("task error ‖e‖ [mm]")
+    m = result.metrics
+    ax_e.set_title(f"{result.scenario} / {result.controller}: AIAE {1e3 * m.aiae_m:.3g} mm, max {1e3 * m.max_error_m:.3g} mm",
+                   fontsize=10)
+    if np.nanmax(result.force, initial=0.0) > 0:
+        ax_f = ax_e.twinx()
+        ax_f.plot(result.t, result.force, color="tab:red", lw=0.8, label="contact force")
+        ax_f.set_ylabel("force [N]", color="tab:red")
+    if result.stop_reason:
+        ax_e.text(0.02, 0.95, result.stop_reason[:90], transform=ax_e.transAxes, fontsize=7, color="tab:red", va="top")
+    plot_top_view(ax_top, result, spec)
+    fig.tight_layout()
+    out = Path(path)
+    fig.savefig(out, dpi=110)
+    plt.close(fig)
+    return out

@@ -1,0 +1,369 @@
+"""One runner for every scenario: :func:`run_scenario` → :class:`SimResult`.
+
+The loop, one control period at a time (default 1 kHz)::
+
+    reference at t_k ──► controller.step(q, q̇, ref) ──► Command ──► Plant.step ──► q, q̇ at t_k+1
+
+The controller is one of :mod:`numeric.controllers` with its own model (optionally with scaled
+masses: model mismatch); the plant is :class:`sim.plant.Plant`, whose platform is servoed in
+velocity for the velocity, combined and fixed controllers and torque-driven for the torque
+controller. The velocity controller's platform part of q̇_c goes to the platform's own servo
+(its PID loop in the paper's words) and its arm loops' torques to the arm.
+
+Metrics that integrate over time (AIAE, platform travel, the largest error and force) are
+accumulated at every control step; the time series are recorded at ``record_hz`` for plots
+and for the null-space Lyapunov function, which :mod:`sim.metrics` evaluates afterwards.
+
+A run that diverges (:class:`DivergenceError` from the plant) or whose controller gives up
+(:class:`SingularityError`: the Jacobian lost rank, as a fixed arm at its workspace boundary
+does) stops there; the result says so (``diverged``, ``stop_reason``) with metrics up to that
+time, and ``raise_on_divergence=True`` re-raises instead.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import asdict, dataclass, field, replace
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from numeric.control_laws import Gains
+from numeric.controllers import controller_model, make_controller
+from symbolic.errors import ScenarioError
+from symbolic.robot import RobotSpec, load_robot
+
+from . import metrics as _metrics
+from .loops import GeneratedDriver, Recorder, Repulsion, generated_loop, generic_loop
+from .environment import ExternalForce, Obstacle, Wall
+from .plant import Plant
+from .reference import reference_trajectory
+from .servo import VelocityServo
+from .scenarios import Scenario, apply_options, check_controller, get_scenario, initial_configuration
+
+__all__ = ["RUN_OPTIONS", "SimResult", "arm_servo_for", "build_plant", "run_scenario"]
+
+Array = NDArray[np.float64]
+
+#: Options of the run itself (the rest go to :func:`sim.scenarios.apply_options`).
+RUN_OPTIONS = ("mass_scale", "backend", "resync", "damping", "record_hz", "q0", "raise_on_divergence")
+
+
+@dataclass
+class SimResult:
+    """What one run produced.
+
+    Attributes:
+        scenario, controller, robot: names (the robot's file name or path as given).
+        scenario_record: the scenario as run (options applied).
+        options: the options passed to :func:`run_scenario`.
+        metrics: :class:`sim.metrics.Metrics`.
+        t: (K,) recorded times (s); q, dq: (K, n); x, r, e: (K, 2) tool, reference, error;
+        force: (K,) wall + contact force magnitude (N); platform_command: (K, 3) q̇_vc as sent
+        (zeros for torque control); actuation: (K, n) the generalized actuator forces MuJoCo
+        applied over the period before each sample (servo forces included); dphi: (K, n) the
+        null-space velocity asked for; v: (K,) the null-space Lyapunov function ½ ė_nᵀ W ė_n.
+        diverged: the plant diverged; stop_reason: why the run ended early (None: it did not).
+        warnings: MuJoCo warnings by name (empty in a healthy run).
+        wall_s: wall-clock time of the loop; realtime_factor: simulated seconds per wall second.
+        circle_centre: the reference circle's centre (None for point references).
+        plausibility: remarks on what is physically implausible in the scenario as written.
+    """
+
+    scenario: str
+    controller: str
+    robot: str
+    scenario_record: Scenario
+    options: dict[str, Any]
+    metrics: _metrics.Metrics
+    t: Array
+    q: Array
+    dq: Array
+    x: Array
+    r: Array
+    e: Array
+    force: Array
+    platform_command: Array
+    actuation: Array
+    dphi: Array
+    v: Array
+    diverged: bool
+    stop_reason: str | None
+    warnings: dict[str, int]
+    wall_s: float
+    realtime_factor: float
+    backend: str
+    circle_centre: Array | None
+    plausibility: list[str] = field(default_factory=list)
+    walls: tuple[Wall, ...] = ()
+    obstacles: tuple[Obstacle, ...] = ()
+
+    def to_json(self) -> dict[str, Any]:
+        """The ``simulate --json`` object: the contract fields first, then the extra ones."""
+        m = self.metrics
+        sc = self.scenario_record
+        out: dict[str, Any] = {
+            "scenario": self.scenario,
+            "controller": self.controller,
+            "robot": self.robot,
+            "duration_s": m.duration_s,
+            "aiae_m": m.aiae_m,
+            "max_error_m": m.max_error_m,
+            "final_error_m": m.final_error_m,
+            "max_force_n": m.max_force_n,
+            "platform_travel_m": m.platform_travel_m,
+            "platform_displacement_m": m.platform_displacement_m,
+            "arm_displacement_rad": m.arm_displacement_rad,
+            "diverged": self.diverged,
+            "wall_s": self.wall_s,
+            "realtime_factor": self.realtime_factor,
+        }
+        extra = {k: v for k, v in asdict(m).items() if k not in out}
+        out.update(extra)
+        out.update({
+            "completed": self.stop_reason is None,
+            "stop_reason": self.stop_reason,
+            "requested_duration_s": sc.duration_s,
+            "rate_hz": sc.rate_hz,
+            "weight": sc.weight,
+            "coriolis_velocity": sc.coriolis_velocity,
+            "velocity_loops": sc.velocity_loops,
+            "velocity_loop_hz": ((sc.arm_servo.bandwidth_hz if sc.arm_servo is not None else None)
+                                 if sc.velocity_loops == "servo" else sc.velocity_loop_hz),
+            "servo_bandwidth_hz": sc.servo.bandwidth_hz,
+            "k": sc.k,
+            "kp": sc.kp, "kd": sc.kd, "kn": sc.kn,
+            "seed": sc.seed,
+            "backend": self.backend,
+            "warnings": self.warnings,
+            "plausibility": self.plausibility,
+        })
+        return out
+
+
+# ----------------------------------------------------------------------------- building
+def _anchor(name: str, anchor: str, tool0: Array, centre: Array | None) -> Array:
+    if anchor == "tool":
+        return tool0
+    if anchor == "platform":
+        return np.zeros(2)
+    if anchor == "centre":
+        if centre is None:
+            raise ScenarioError(f"{name} is placed relative to the circle's centre, but the reference is not a circle")
+        return centre
+    raise ScenarioError(f"{name}: unknown anchor {anchor!r}; anchors are 'tool', 'platform', 'centre'")
+
+
+def _force_direction(spec: RobotSpec, q0: Array, point: str, direction: float | str) -> Array:
+    if direction != "normal":
+        a = math.radians(float(direction))
+        return np.array([math.cos(a), math.sin(a)])
+    if point == "platform":
+        phi = float(q0[2])
+    elif point == "tool":
+        phi = float(np.sum(q0[2:]))
+    else:
+        k = int(point[3:]) if point.startswith("seg") and point[3:].isdigit() else 0
+        if not 1 <= k <= spec.nt:
+            raise ScenarioError(
+                f"force point {point!r} is not on robot {spec.name!r} ({spec.nt} arm links); "
+                f"valid: platform, tool, {', '.join(f'seg{i}' for i in range(1, spec.nt + 1))} (option force_point)"
+            )
+        phi = float(np.sum(q0[2 : 3 + k]))
+    return np.array([-math.sin(phi), math.cos(phi)])
+
+
+def build_plant(scenario: Scenario, spec: RobotSpec, platform: str, q0: Array, tool0: Array, arm: str = "torque") -> tuple[Plant, Array | None]:
+    """The scenario's plant for a robot started at q0 (tool at tool0), and the circle's centre."""
+    centre = scenario.circle_centre(tool0)
+    walls = []
+    for w in scenario.walls:
+        at = _anchor("a wall", w.anchor, tool0, centre) + np.asarray(w.offset)
+        walls.append(Wall((float(at[0]), float(at[1])), w.normal, w.stiffness, w.damping))
+    obstacles = []
+    for o in scenario.obstacles:
+        at = _anchor(f"obstacle {o.name!r}", o.anchor, tool0, centre) + np.asarray(o.offset)
+        obstacles.append(Obstacle(o.name, (float(at[0]), float(at[1])), o.radius, o.z_range, o.collides_with_arm))
+    forces = []
+    for f in scenario.forces:
+        d = f.magnitude * _force_direction(spec, q0, f.point, f.direction)
+        forces.append(ExternalForce(f.point, (float(d[0]), float(d[1])), f.start_s, f.stop_s))
+    arm_servo = scenario.arm_servo if scenario.arm_servo is not None else DEFAULT_ARM_SERVO
+    plant = Plant(spec, control_rate_hz=scenario.rate_hz, substeps=scenario.substeps, platform=platform, arm=arm,
+                  servo=scenario.servo, arm_servo=arm_servo, walls=walls, obstacles=obstacles, forces=forces,
+                  sonar=scenario.sonar, q0=q0)
+    return plant, centre
+
+
+#: The arm joints' drive servo under velocity control, unless the robot's coupling needs less.
+DEFAULT_ARM_SERVO = VelocityServo(bandwidth_hz=50.0, integral_ratio=0.25)
+
+
+def arm_servo_for(model: Any, q0: Array, physics_dt: float, servo: VelocityServo = DEFAULT_ARM_SERVO) -> VelocityServo:
+    """``servo``, its bandwidth lowered to what the robot's coupled arm allows at this physics step.
+
+    Gains ∝ diag(H_t) on the coupled H_t put the stiffest integral mode at ρ ω_b² λ_max(H_t⁻¹ diag
+    H_t); :meth:`VelocityServo.check_step` accepts ω_b √(ρ λ) dt ≤ 1.
+    """
+    nv = model.nv
+    Ht = model.H(q0)[nv:, nv:]
+    lam = float(np.max(np.linalg.eigvals(np.linalg.solve(Ht, np.diag(np.diag(Ht)))).real))
+    limit_hz = 1.0 / (physics_dt * math.sqrt(max(servo.integral_ratio, 1e-12) * lam)) / (2 * math.pi)
+    return servo if servo.bandwidth_hz <= 0.95 * limit_hz else replace(servo, bandwidth_hz=0.95 * limit_hz)
+
+
+def _controller_options(scenario: Scenario, controller: str, run: dict[str, Any]) -> dict[str, Any]:
+    gains = Gains(kp=scenario.velocity_kp if controller == "velocity" else scenario.kp, kd=scenario.kd, kn=scenario.kn)
+    opts: dict[str, Any] = {"weight": scenario.weight, "gains": gains}
+    if scenario.weight == "scaled":
+        opts["k"] = scenario.k
+    if run.get("damping") is not None:
+        opts["damping"] = run["damping"]
+    if controller in ("combined", "velocity"):
+        opts["period"] = 1.0 / scenario.rate_hz
+    if controller == "velocity" and scenario.velocity_loop_hz is not None:
+        opts["bandwidth_hz"] = scenario.velocity_loop_hz
+    if controller in ("combined", "torque"):
+        opts["backend"] = run.get("backend", "auto")
+    if controller == "combined":
+        opts["coriolis_velocity"] = scenario.coriolis_velocity
+        if run.get("resync") is not None:
+            opts["resync"] = run["resync"]
+    return opts
+
+
+# ----------------------------------------------------------------------------- running
+def _use_generated(controller: str, scenario: Scenario, run: dict[str, Any]) -> bool:
+    from numeric import build
+    from numeric.controller_codegen import GENERATED_WEIGHTS
+
+    backend = run.get("backend", "auto")
+    if backend not in ("auto", "generated", "numpy"):
+        raise ScenarioError(f"backend {backend!r} is not one of auto, generated, numpy")
+    possible = (controller in ("combined", "torque") and scenario.weight in GENERATED_WEIGHTS
+                and run.get("damping") is None and build.find_compiler() is not None)
+    if backend == "generated" and not possible:
+        raise ScenarioError(
+            f"backend 'generated' needs the combined or torque controller, a weight in {GENERATED_WEIGHTS}, "
+            f"no damping and a C compiler; got controller {controller!r}, weight {scenario.weight!r}"
+        )
+    return possible and backend != "numpy"
+
+
+def run_scenario(scenario: "str | Scenario", controller: str, robot: "str | RobotSpec" = "paper", **options: Any) -> SimResult:
+    """Run a scenario with a controller on a robot.
+
+    Example::
+
+        from sim.runner import run_scenario
+        result = run_scenario("large-circle", "combined")          # the paper's defaults
+        result.metrics.aiae_m, result.to_json()["platform_travel_m"]
+        run_scenario("slow-circle", "torque", kn=20.0, mass_scale=1.2, servo_bandwidth_hz=5.0)
+
+    Args:
+        scenario: a scenario's name (see :data:`sim.scenarios.SCENARIOS`) or a Scenario record.
+        controller: ``velocity``, ``torque``, ``combined`` or ``fixed``.
+        robot: a shipped robot's name, a robot file's path or a RobotSpec.
+        **options: scenario options (:func:`sim.scenarios.apply_options`: ``duration_s``,
+            ``radius``, ``period``, ``kp``, ``kd``, ``kn``, ``weight``, ``k``, ``rate_hz``,
+            ``seed``, ``servo_bandwidth_hz``, ``servo_delay_steps``, ...) and run options
+            (:data:`RUN_OPTIONS`): ``mass_scale`` (the controller's model has every mass × this:
+            model mismatch), ``backend`` (``auto``/``generated``/``numpy`` for torque and
+            combined control), ``coriolis_velocity``, ``resync`` (combined control), ``damping``
+            (damped J#), ``record_hz`` (time-series rate; default every step for runs of up to
+            10,000 steps, else 200 Hz), ``q0`` (initial configuration), ``raise_on_divergence``.
+
+    Returns:
+        A :class:`SimResult`.
+
+    Raises:
+        ScenarioError: an unknown scenario, controller or option, or a bad option value.
+        DivergenceError: the run diverged and ``raise_on_divergence`` is true.
+    """
+    sc0 = scenario if isinstance(scenario, Scenario) else get_scenario(scenario)
+    check_controller(controller)
+    run = {k: options.pop(k) for k in RUN_OPTIONS if k in options}
+    sc = apply_options(sc0, **options)
+    spec = load_robot(robot)
+    q0 = initial_configuration(spec, sc.reach) if run.get("q0") is None else np.asarray(run["q0"], dtype=float)
+    mass_scale = run.get("mass_scale", 1.0)
+    if not (isinstance(mass_scale, (int, float)) and math.isfinite(mass_scale) and mass_scale > 0):
+        raise ScenarioError(f"mass_scale must be a finite number > 0 (1 = the true model), got {mass_scale!r}")
+    model = controller_model(spec, mass_scale=float(mass_scale))
+    tool0 = model.x(q0)  # kinematics do not depend on the masses
+    platform = "torque" if controller == "torque" else "velocity"
+    arm = "velocity" if controller == "velocity" and sc.velocity_loops == "servo" else "torque"
+    if sc.arm_servo is None:
+        sc = replace(sc, arm_servo=arm_servo_for(model, q0, 1.0 / (sc.rate_hz * sc.substeps)))
+    plant, centre = build_plant(sc, spec, platform, q0, tool0, arm)
+    ctrl = make_controller(controller, model, **_controller_options(sc, controller, run))
+    ctrl.reset(plant.q.copy(), plant.dq.copy())
+
+    steps = int(round(sc.duration_s * sc.rate_hz))
+    dt = plant.dt
+    t_all: Array = np.arange(steps + 1, dtype=float) * dt
+    R, dR, ddR = reference_trajectory(sc, tool0, t_all)
+    record_hz = run.get("record_hz") or (sc.rate_hz if steps <= 10_000 else min(200.0, sc.rate_hz))
+    rec = Recorder(steps, max(1, int(round(sc.rate_hz / float(record_hz)))), spec.n)
+    rep = Repulsion(sc, plant, np.random.default_rng(sc.seed))
+    generated = _use_generated(controller, sc, run)
+
+    t_wall = time.perf_counter()
+    if generated:
+        drv = GeneratedDriver(model.spec, controller, sc.weight, ctrl.law.gains, dt, sc.k,
+                              sc.coriolis_velocity, bool(run.get("resync")))
+        drv.reset(plant.dq)
+        out = generated_loop(plant, drv, np.ascontiguousarray(np.hstack([R, dR, ddR])), steps, rec, rep)
+    else:
+        out = generic_loop(plant, ctrl, R, dR, ddR, steps, rec, rep)
+    wall_s = time.perf_counter() - t_wall
+    if out.diverged and run.get("raise_on_divergence"):
+        raise out.error  # type: ignore[misc]
+
+    final_e = out.last_e
+    if not out.diverged:
+        # The state after the last step closes the series.
+        x_end = plant.tool
+        e_end = R[out.k_done] - x_end
+        final_e = float(np.hypot(*e_end))
+        out.max_e = max(out.max_e, final_e)
+        rec.record(out.k_done * dt, plant.q, plant.dq, x_end, R[out.k_done], e_end, plant.force_magnitude,
+                   rec.data["cmd"][max(rec.i - 1, 0)], plant.data.qfrc_actuator, rep.dphi)
+    series = rec.series()
+    sim_s = out.k_done * dt
+    v = _metrics.lyapunov_series(model, ctrl.law.weight, series["q"], series["dq"], series["dphi"])
+    q_end, q_start = series["q"][-1], series["q"][0]
+    finite_end = not out.diverged
+    met = _metrics.Metrics(
+        duration_s=sim_s,
+        aiae_m=out.sum_e / out.k_done if out.k_done else math.nan,
+        max_error_m=out.max_e,
+        final_error_m=final_e,
+        max_force_n=out.max_force,
+        max_wall_force_n=out.max_wall,
+        max_contact_force_n=out.max_contact,
+        contact_time_s=out.contact_steps * dt,
+        platform_travel_m=_metrics.path_length(series["q"][:, :2]) if finite_end else math.nan,
+        platform_displacement_m=float(np.hypot(*(q_end[:2] - q_start[:2]))) if finite_end else math.nan,
+        platform_max_displacement_m=_metrics.max_displacement(series["q"][:, :2]),
+        platform_yaw_change_rad=float(q_end[2] - q_start[2]) if finite_end else math.nan,
+        arm_displacement_rad=float(np.linalg.norm(q_end[3:] - q_start[3:])) if finite_end else math.nan,
+        arm_max_displacement_rad=_metrics.max_displacement(series["q"][:, 3:]),
+        lyapunov_max=float(np.nanmax(v)) if np.isfinite(v).any() else math.nan,
+        lyapunov_final=float(v[-1]) if v.size else math.nan,
+        min_sonar_range_m=rep.min_range,
+        servo_limited_steps=plant.servo_limited_steps,
+        lost_track_at_s=_metrics.lost_track_at(series["t"], series["e"]),
+    )
+    return SimResult(
+        scenario=sc.name, controller=controller, robot=robot if isinstance(robot, str) else spec.name,
+        scenario_record=sc, options=dict(options, **run), metrics=met,
+        t=series["t"], q=series["q"], dq=series["dq"], x=series["x"], r=series["r"], e=series["e"],
+        force=series["force"], platform_command=series["cmd"], actuation=series["actuation"], dphi=series["dphi"], v=v,
+        diverged=out.diverged, stop_reason=out.stop_reason, warnings=plant.warnings(),
+        wall_s=wall_s, realtime_factor=sim_s / wall_s if wall_s > 0 else math.inf,
+        backend="generated" if generated else "numpy", circle_centre=centre, plausibility=sc.plausibility(),
+        walls=plant.walls, obstacles=plant.obstacles,
+    )
