@@ -66,6 +66,15 @@ def plot_top_view(ax: "Axes", result: "SimResult", spec: RobotSpec, instants: Se
         ax.plot([p0[0], p1[0]], [p0[1], p1[1]], color="k", lw=2)
         inside = [p0, p1, p1 - 0.08 * np.array([nx, ny]), p0 - 0.08 * np.array([nx, ny])]
         ax.fill(*zip(*inside), color="0.5", alpha=0.4, hatch="//")
+    last = result.q[idx[-1]]
+    if result.forces and np.isfinite(last).all():
+        pts = arm_points(spec, last)
+        scale = 0.25 / max(math.hypot(*f.force) for f in result.forces)  # the largest force drawn 25 cm long
+        for f in result.forces:
+            at = pts[0] if f.point == "platform" else pts[-1] if f.point == "tool" else pts[1 + int(f.point[3:])]
+            ax.annotate("", xy=at, xytext=at - scale * np.asarray(f.force),
+                        arrowprops={"arrowstyle": "->", "color": "tab:red", "lw": 2})
+            ax.annotate(f"F = {math.hypot(*f.force):.3g} N", at - scale * np.asarray(f.force), color="tab:red", fontsize=8)
     shades = np.linspace(0.3, 1.0, len(idx))
     radius = spec.platform.radius
     for shade, i in zip(shades, idx):

@@ -69,6 +69,7 @@ class SimResult:
         warnings: MuJoCo warnings by name (empty in a healthy run).
         wall_s: wall-clock time of the loop; realtime_factor: simulated seconds per wall second.
         circle_centre: the reference circle's centre (None for point references).
+        walls, obstacles, forces: the world the run had, placed (for plots and reports).
         plausibility: remarks on what is physically implausible in the scenario as written.
     """
 
@@ -99,6 +100,7 @@ class SimResult:
     plausibility: list[str] = field(default_factory=list)
     walls: tuple[Wall, ...] = ()
     obstacles: tuple[Obstacle, ...] = ()
+    forces: tuple[ExternalForce, ...] = ()
 
     def to_json(self) -> dict[str, Any]:
         """The ``simulate --json`` object: the contract fields first, then the extra ones."""
@@ -129,10 +131,8 @@ class SimResult:
             "rate_hz": sc.rate_hz,
             "weight": sc.weight,
             "coriolis_velocity": sc.coriolis_velocity,
-            "velocity_loops": sc.velocity_loops,
-            "velocity_loop_hz": ((sc.arm_servo.bandwidth_hz if sc.arm_servo is not None else None)
-                                 if sc.velocity_loops == "servo" else sc.velocity_loop_hz),
             "servo_bandwidth_hz": sc.servo.bandwidth_hz,
+            "applied_force_n": max((math.hypot(*f.force) for f in self.forces), default=0.0),
             "k": sc.k,
             "kp": sc.kp, "kd": sc.kd, "kn": sc.kn,
             "seed": sc.seed,
@@ -140,6 +140,10 @@ class SimResult:
             "warnings": self.warnings,
             "plausibility": self.plausibility,
         })
+        if self.controller == "velocity":
+            out["velocity_loops"] = sc.velocity_loops
+            out["velocity_loop_hz"] = (sc.arm_servo.bandwidth_hz if sc.arm_servo is not None else None) \
+                if sc.velocity_loops == "servo" else sc.velocity_loop_hz
         return out
 
 
@@ -365,5 +369,5 @@ def run_scenario(scenario: "str | Scenario", controller: str, robot: "str | Robo
         diverged=out.diverged, stop_reason=out.stop_reason, warnings=plant.warnings(),
         wall_s=wall_s, realtime_factor=sim_s / wall_s if wall_s > 0 else math.inf,
         backend="generated" if generated else "numpy", circle_centre=centre, plausibility=sc.plausibility(),
-        walls=plant.walls, obstacles=plant.obstacles,
+        walls=plant.walls, obstacles=plant.obstacles, forces=plant.forces,
     )
