@@ -36,15 +36,13 @@ wall's force (``velocity_loops = "controller"`` runs them).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, fields, replace
-from typing import Any, Mapping
+from dataclasses import dataclass, field
+from typing import Mapping
 
 import numpy as np
 from numpy.typing import NDArray
 
-from numeric.controllers import CORIOLIS_VELOCITIES
 from symbolic.errors import ScenarioError
-from symbolic.robot import RobotSpec
 
 from .servo import PlatformServo, VelocityServo
 from .sonar import SonarRing
@@ -59,8 +57,10 @@ __all__ = [
     "Scenario",
     "WallSpec",
     "apply_options",
+    "check_controller",
     "get_scenario",
     "initial_configuration",
+    "option_names",
     "scenario_names",
 ]
 
@@ -405,198 +405,7 @@ def check_controller(name: str) -> str:
     return name
 
 
-# ----------------------------------------------------------------------------- options
-#: Options :func:`apply_options` accepts, beyond the Scenario's own top-level fields.
-SERVO_OPTIONS = {f"servo_{f.name}": f.name for f in fields(PlatformServo)}
-ARM_SERVO_OPTIONS = {"arm_servo_bandwidth_hz": "bandwidth_hz", "arm_servo_integral_ratio": "integral_ratio"}
-_REFERENCE_OPTIONS = ("radius", "period", "laps", "ramp_s", "offset")
-_ENV_OPTIONS = ("force", "force_point", "wall_stiffness", "sonar_noise")
-
-
-def option_names() -> tuple[str, ...]:
-    own = tuple(f.name for f in fields(Scenario) if f.name not in ("name", "section", "paper", "controllers", "choices", "notes"))
-    return own + _REFERENCE_OPTIONS + tuple(SERVO_OPTIONS) + tuple(ARM_SERVO_OPTIONS) + _ENV_OPTIONS
-
-
-def _positive(name: str, value: Any) -> float:
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise ScenarioError(f"option {name} must be a number, got {value!r}") from None
-    if not (math.isfinite(v) and v > 0):
-        raise ScenarioError(f"option {name} must be a finite number > 0, got {value!r}")
-    return v
-
-
-def apply_options(scenario: Scenario, **options: Any) -> Scenario:
-    """The scenario with options changed (``None`` values are ignored: "keep the default").
-
-    Top-level fields by name (``duration_s``, ``kp``, ``weight``, ``rate_hz`` ...), the
-    reference's ``radius``, ``period``, ``laps``, ``ramp_s`` (circles) or ``offset`` (holds),
-    the servo's fields as ``servo_<field>`` (``servo_bandwidth_hz``, ``servo_delay_steps``,
-    ``servo_limits`` ...), ``arm_servo_bandwidth_hz``, ``force`` (N, every external force),
-    ``force_point`` (``platform``, ``tool``, ``seg<k>``), ``wall_stiffness`` (N/m,
-    every wall), ``sonar_noise`` (m). A changed period rescales a circle's default duration
-    and ramp unless those are given too.
-
-    Raises:
-        ScenarioError: an unknown option (listing the valid ones) or a bad value.
-    """
-    opts = {k: v for k, v in options.items() if v is not None}
-    unknown = sorted(set(opts) - set(option_names()))
-    if unknown:
-        raise ScenarioError(f"unknown option {unknown[0]!r} for scenario {scenario.name!r}; options: {', '.join(option_names())}")
-    changes: dict[str, Any] = {}
-    ref = scenario.reference
-    ref_changes = {k: opts.pop(k) for k in _REFERENCE_OPTIONS if k in opts}
-    if ref_changes:
-        if isinstance(ref, Circle):
-            if "offset" in ref_changes:
-                raise ScenarioError(f"option offset applies to point references; {scenario.name!r} follows a circle")
-            new = {k: _positive(k, v) if k != "ramp_s" else float(v) for k, v in ref_changes.items()}
-            if "period" in new and "ramp_s" not in new:
-                new["ramp_s"] = ref.ramp_s * new["period"] / ref.period
-            circle = replace(ref, **new)
-            if circle.ramp_s < 0:
-                raise ScenarioError(f"option ramp_s must be >= 0 s, got {circle.ramp_s}")
-            changes["reference"] = circle
-            if "duration_s" not in opts and ("period" in new or "laps" in new):
-                opts["duration_s"] = circle.laps * circle.period + circle.ramp_s / 2
-        else:
-            bad = sorted(set(ref_changes) - {"offset", "ramp_s"})
-            if bad:
-                raise ScenarioError(f"option {bad[0]} applies to circles; {scenario.name!r} holds a point")
-            offset = ref.offset
-            if "offset" in ref_changes:
-                try:
-                    ox, oy = (float(v) for v in ref_changes["offset"])
-                except (TypeError, ValueError):
-                    raise ScenarioError(f"option offset must be two numbers (dx, dy) in m, got {ref_changes['offset']!r}") from None
-                offset = (ox, oy)
-            ramp = float(ref_changes.get("ramp_s", ref.ramp_s))
-            if not (math.isfinite(ramp) and ramp >= 0):
-                raise ScenarioError(f"option ramp_s must be a finite number >= 0 s, got {ramp!r}")
-            changes["reference"] = Hold(offset, ramp)
-    servo_changes = {SERVO_OPTIONS[k]: opts.pop(k) for k in list(opts) if k in SERVO_OPTIONS}
-    if servo_changes:
-        changes["servo"] = replace(scenario.servo, **servo_changes)  # VelocityServo validates
-    arm_changes = {ARM_SERVO_OPTIONS[k]: opts.pop(k) for k in list(opts) if k in ARM_SERVO_OPTIONS}
-    if arm_changes:
-        changes["arm_servo"] = replace(scenario.arm_servo or VelocityServo(bandwidth_hz=50.0), **arm_changes)
-    if "force" in opts:
-        f = _positive("force", opts.pop("force"))
-        changes["forces"] = tuple(replace(s, magnitude=f) for s in scenario.forces)
-    if "force_point" in opts:
-        point = str(opts.pop("force_point"))
-        if not scenario.forces:
-            raise ScenarioError(f"option force_point: scenario {scenario.name!r} has no external force")
-        changes["forces"] = tuple(replace(s, point=point) for s in changes.get("forces", scenario.forces))
-    if "wall_stiffness" in opts:
-        k = _positive("wall_stiffness", opts.pop("wall_stiffness"))
-        changes["walls"] = tuple(replace(w, stiffness=k) for w in scenario.walls)
-    if "sonar_noise" in opts:
-        noise = float(opts.pop("sonar_noise"))
-        if scenario.sonar is None:
-            raise ScenarioError(f"option sonar_noise: scenario {scenario.name!r} has no sonar")
-        changes["sonar"] = replace(scenario.sonar, noise_std=noise)
-    if "velocity_loops" in opts:
-        vl = opts.pop("velocity_loops")
-        if vl not in ("servo", "controller"):
-            raise ScenarioError(f"option velocity_loops must be 'servo' or 'controller', got {vl!r}")
-        changes["velocity_loops"] = vl
-    if "coriolis_velocity" in opts:
-        cv = opts.pop("coriolis_velocity")
-        if cv not in CORIOLIS_VELOCITIES:
-            raise ScenarioError(f"option coriolis_velocity must be one of {CORIOLIS_VELOCITIES}, got {cv!r}")
-        changes["coriolis_velocity"] = cv
-    for key in ("duration_s", "rate_hz", "k", "reach", "velocity_loop_hz"):
-        if key in opts:
-            changes[key] = _positive(key, opts.pop(key))
-    if "reach" in changes and not changes["reach"] < 1:
-        raise ScenarioError(f"option reach must be a fraction in (0, 1), got {changes['reach']}")
-    for key in ("kp", "kd", "kn", "velocity_kp", "repulsion_gain", "repulsion_range"):
-        if key in opts:
-            v = float(opts.pop(key))
-            if not (math.isfinite(v) and v >= 0):
-                raise ScenarioError(f"option {key} must be a finite number >= 0, got {v!r}")
-            changes[key] = v
-    if "substeps" in opts or "seed" in opts:
-        for key in ("substeps", "seed"):
-            if key in opts:
-                v = opts.pop(key)
-                if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or (key == "substeps" and v < 1) or v < 0:
-                    raise ScenarioError(f"option {key} must be an integer >= {1 if key == 'substeps' else 0}, got {v!r}")
-                changes[key] = int(v)
-    for key in ("weight", "walls", "obstacles", "forces", "sonar", "servo", "arm_servo", "reference"):
-        if key in opts:
-            changes[key] = opts.pop(key)
-    assert not opts, opts
-    return replace(scenario, **changes)
-
-
-# ----------------------------------------------------------------------------- geometry
-def _arc_tool(spec: RobotSpec, bend: float) -> tuple[NDArray[np.float64], float]:
-    """Arm angles of an even arc with relative bend ``bend`` and the tool's distance from the base."""
-    k = spec.nt
-    q = np.full(k, bend)
-    phi = np.cumsum(q)
-    lengths = np.array([link.length for link in spec.arm])
-    tip = np.array([lengths @ np.cos(phi), lengths @ np.sin(phi)])
-    q[0] -= math.atan2(tip[1], tip[0])  # turn the arc so the tool lies straight ahead
-    return q, float(np.hypot(*tip))
-
-
-def initial_configuration(spec: RobotSpec, reach: float = 0.5) -> NDArray[np.float64]:
-    """The starting q: platform at the origin heading +x, the arm an even arc, tool straight ahead.
-
-    Every arm joint after the first bends by the same angle β ∈ [0, π], the first turns the arc
-    so that the tool lies on the platform's heading through the arm base, and β is the smallest
-    bend (found by a scan and bisection) that puts the tool at
-
-    .. math:: d = d_{min} + \\rho\\,(L - d_{min}),\\qquad d_{min} = \\max(0,\\ 2 l_{max} - L)
-
-    from the base: ``reach`` ρ of the way from the chain's shortest possible tool distance to its
-    full length L (for equal links d_min = 0: the paper robot's tool starts at half its reach).
-    One link cannot bend: it points straight ahead. Joint limits are respected where the arc or
-    its mirror image allows; otherwise a :class:`ScenarioError` says so.
-
-    Raises:
-        ScenarioError: ``reach`` outside (0, 1), a distance no even arc reaches, or joint limits
-            that exclude the arc.
-    """
-    if not 0 < reach < 1:
-        raise ScenarioError(f"reach must be a fraction in (0, 1), got {reach!r}")
-    lengths = [link.length for link in spec.arm]
-    total = sum(lengths)
-    d_min = max(0.0, 2 * max(lengths) - total)
-    target = d_min + reach * (total - d_min)
-    if spec.nt == 1:
-        arm = np.zeros(1)
-    else:
-        betas = np.linspace(0.0, math.pi, 721)
-        chords = np.array([_arc_tool(spec, b)[1] for b in betas])
-        below = np.flatnonzero(chords <= target)
-        if not below.size:
-            raise ScenarioError(
-                f"no even arc of robot {spec.name!r} puts its tool {target:.4g} m from the base (arcs reach "
-                f"{chords.min():.4g} to {total:.4g} m); choose a larger reach or pass q0"
-            )
-        lo, hi = betas[below[0] - 1], betas[below[0]]
-        for _ in range(80):
-            mid = 0.5 * (lo + hi)
-            if _arc_tool(spec, mid)[1] > target:
-                lo = mid
-            else:
-                hi = mid
-        arm = _arc_tool(spec, 0.5 * (lo + hi))[0]
-    for i, link in enumerate(spec.arm):
-        if link.limits is not None and not (link.limits[0] <= arm[i] <= link.limits[1]):
-            flipped = -arm  # the mirror-image arc
-            if all(l.limits is None or l.limits[0] <= flipped[j] <= l.limits[1] for j, l in enumerate(spec.arm)):
-                arm = flipped
-                break
-            raise ScenarioError(
-                f"the initial arc puts q{i + 1} at {arm[i]:.3f} rad, outside its limits {link.limits}; "
-                "pass q0 or a different reach"
-            )
-    return np.concatenate([np.zeros(3), arm])
+# The options and the starting configuration live in their own modules; their names are part
+# of this module's surface (a scenario is used with them).
+from .initial import initial_configuration  # noqa: E402
+from .scenario_options import apply_options, option_names  # noqa: E402

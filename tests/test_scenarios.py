@@ -7,8 +7,6 @@ own kinematics for the initial configuration, and a second run for determinism.
 
 from __future__ import annotations
 
-import math
-from dataclasses import replace
 
 import mujoco
 import numpy as np
@@ -248,4 +246,4 @@ def test_every_scenario_runs_to_its_end_with_each_of_its_controllers(name: str) 
             assert result.metrics.lost_track_at_s is not None  # the fixed arm meets its workspace boundary
             continue
         assert not result.diverged, (controller, result.stop_reason)
-        assert result.metrics.duration_s == pytest.approx(replace(get_scenario(name)).duration_s)
+        assert result.metrics.duration_s == pytest.approx(get_scenario(name).duration_s)
