@@ -1,17 +1,43 @@
-"""``combined-control reproduce``: not yet built (see the open issues)."""
+"""``combined-control reproduce``: every paper scenario × controller → ``report.md`` + ``claims.json``.
+
+Exit codes: 0 the report was written and every run and judgement completed (whatever the
+verdicts: a claim that does not hold is a result); 1 the report was written but some run
+raised or some claim could not be evaluated (both are listed in the report); 2 bad input.
+"""
 
 from __future__ import annotations
 
 import argparse
 import sys
 
-HELP = "reproduce (not yet built)"
+HELP = "run every paper scenario with every controller it compares; write report.md (figures) and claims.json (verdicts)"
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    pass
+    p.add_argument("--out", default="reproduce-out", metavar="DIR", help="output folder (default: reproduce-out)")
+    p.add_argument("--quick", action="store_true",
+                   help="short runs and thinned sweeps, for tests; the report is labelled QUICK and its verdicts are not the paper's")
+    p.add_argument("--scenarios", metavar="LIST", help="comma-separated scenarios to run (default: all)")
+    p.add_argument("--workers", type=int, default=2, help="worker processes (default: 2)")
+    p.add_argument("--no-sweeps", action="store_true", help="skip the sensitivity sweeps and the linear analysis")
 
 
 def run(args: argparse.Namespace) -> int:
-    print("combined-control reproduce: not yet built", file=sys.stderr)
-    return 3
+    from sim.reproduce import reproduce
+
+    names = None if args.scenarios is None else tuple(s.strip() for s in args.scenarios.split(",") if s.strip())
+
+    def progress(key: str, wall: float, done: int, total: int) -> None:
+        print(f"[{done}/{total}] {key} ({wall:.1f} s)", file=sys.stderr, flush=True)
+
+    res = reproduce(args.out, quick=args.quick, scenarios=names, workers=args.workers, sweeps=not args.no_sweeps,
+                    progress=progress)
+    width = max((len(c.id) for c in res.claims), default=10)
+    for c in res.claims:
+        print(f"{c.id:<{width}}  {c.verdict}")
+    print(f"wrote {res.report} and {res.claims_json} ({res.runs} runs, {res.wall_s:.1f} s)")
+    for key in res.failures:
+        print(f"combined-control reproduce: run {key} failed (see the report)", file=sys.stderr)
+    for cid in res.evaluation_errors:
+        print(f"combined-control reproduce: claim {cid} could not be evaluated (see claims.json)", file=sys.stderr)
+    return 1 if res.failures or res.evaluation_errors else 0

@@ -1,0 +1,113 @@
+"""Reproduce the paper: every scenario × controller it compares, the claims, the sweeps, the report.
+
+:func:`reproduce` is what ``combined-control reproduce`` runs: it gathers the runs (the
+paper's comparisons and the extra runs its claims need, :func:`sim.claims.paper_runs`; the
+sensitivity sweeps, :mod:`sim.sensitivity`; the analysis cases, :mod:`sim.analysis`), runs them
+in a pool (:func:`sim.runset.run_all`), judges the claims (:func:`sim.claims.evaluate`) and writes
+the report (:func:`sim.report.write_report`). The same arguments give the same ``claims.json``
+whatever the number of workers.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable
+
+from symbolic.errors import ScenarioError
+
+from .claims import ClaimResult, evaluate, paper_runs
+from .report import ReportInputs, write_report
+from .runset import RunFailure, RunSpec, run_all
+
+__all__ = ["ReproduceResult", "plan", "reproduce"]
+
+
+@dataclass
+class ReproduceResult:
+    """What a reproduce wrote and found."""
+
+    report: Path
+    claims_json: Path
+    claims: list[ClaimResult]
+    failures: list[str]
+    evaluation_errors: list[str]
+    runs: int
+    wall_s: float
+
+
+def _scenarios(names: "tuple[str, ...] | None") -> tuple[str, ...]:
+    from .scenarios import SCENARIOS
+
+    if names is None:
+        return tuple(SCENARIOS)
+    if not names:
+        raise ScenarioError(f"no scenarios given; known scenarios: {', '.join(SCENARIOS)}")
+    unknown = [n for n in names if n not in SCENARIOS]
+    if unknown:
+        raise ScenarioError(f"unknown scenario {unknown[0]!r}; known scenarios: {', '.join(SCENARIOS)}")
+    return tuple(dict.fromkeys(names))
+
+
+def plan(scenarios: "tuple[str, ...] | None" = None, quick: bool = False, sweeps: bool = True) -> list[RunSpec]:
+    """Every run a reproduce makes, in no particular order.
+
+    Raises:
+        ScenarioError: an unknown scenario name (listing the known ones).
+    """
+    from . import analysis, sensitivity
+
+    names = _scenarios(scenarios)
+    specs = [s.quick() if quick else s for s in paper_runs(names)]
+    if sweeps:
+        specs += sensitivity.tasks(quick) + analysis.tasks(quick)
+    return specs
+
+
+def reproduce(
+    out: "str | Path",
+    *,
+    quick: bool = False,
+    scenarios: "tuple[str, ...] | None" = None,
+    workers: int = 2,
+    sweeps: bool = True,
+    progress: Callable[[str, float, int, int], None] | None = None,
+) -> ReproduceResult:
+    """Run everything and write ``out/report.md``, ``out/claims.json`` and ``out/figures/``.
+
+    Args:
+        out: the output folder (created).
+        quick: cap every run at :data:`sim.runset.QUICK_DURATION_S` and thin the sweeps (for tests);
+            the report says so on top and in every verdict's reason.
+        scenarios: the scenarios to run (default all); claims needing others are ``not comparable``.
+        workers: worker processes (1: everything in this process).
+        sweeps: also run the sensitivity sweeps and the linear analysis.
+        progress: called after each run as ``progress(key, wall_s, done, total)``.
+
+    Raises:
+        ScenarioError: an unknown scenario, or a bad ``workers``.
+    """
+    from numeric import load_model
+
+    from . import analysis, sensitivity
+
+    start = time.perf_counter()
+    names = _scenarios(scenarios)
+    runs, walls = run_all(plan(names, quick, sweeps), workers=workers, progress=progress)
+    main = {k: r for k, r in runs.items() if not k.startswith(("sensitivity/", "analysis/"))}
+    claims = evaluate(main, quick=quick)
+    outdir = Path(out)
+    sens = an = None
+    figures: list[Path] = []
+    if sweeps:
+        model = load_model("paper")
+        sens = sensitivity.summarise(runs)
+        an = analysis.analyse(runs, model)
+        figures = sensitivity.plot_sensitivity(sens, outdir / "figures") + analysis.plot_analysis(runs, model, outdir / "figures")
+    inputs = ReportInputs(runs=runs, walls=walls, claims=claims, sensitivity=sens, analysis=an, quick=quick, scenarios=names,
+                          workers=workers, total_wall_s=0.0, figures=figures)
+    inputs.total_wall_s = time.perf_counter() - start
+    report, cj = write_report(inputs, outdir)
+    return ReproduceResult(report, cj, claims, [k for k, r in runs.items() if isinstance(r, RunFailure)],
+                           [c.id for c in claims if c.error], len(runs), time.perf_counter() - start)

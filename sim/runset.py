@@ -1,0 +1,164 @@
+"""A set of simulation runs: what to run (:class:`RunSpec`), running them in parallel, the results.
+
+``reproduce`` gathers every run it needs -- the paper's scenario × controller comparisons,
+the extra runs some claims need, the sensitivity sweeps and the analysis cases -- into one
+list of :class:`RunSpec` and hands it to :func:`run_all`, which runs them in a pool of worker
+processes (longest first, so two workers finish together) and returns ``{key: result}``.
+
+Determinism: a run depends only on its spec (scenario, controller, options, the scenario's
+seed), never on the worker it lands on or the order runs finish in, so the same specs give
+bit-identical results with one worker or two.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import time
+import traceback
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass, field
+from multiprocessing import get_context
+from typing import TYPE_CHECKING, Any, Callable, Iterable, Mapping, Union
+
+from symbolic.errors import ScenarioError
+
+if TYPE_CHECKING:
+    from .runner import SimResult
+
+__all__ = ["QUICK_DURATION_S", "RunFailure", "RunSpec", "Runs", "run_all", "run_one"]
+
+#: ``--quick`` caps every run's simulated time at this (s): long enough for the references'
+#: start-up ramps and the forces' onsets (the Section 4 forces start at 1 s), short enough for tests.
+QUICK_DURATION_S = 2.0
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    """One run: a scenario, a controller and options of :func:`sim.runner.run_scenario`.
+
+    Attributes:
+        key: a unique name (``"wall/combined"``, ``"sensitivity/mass/slow-circle/torque/0.8"``).
+        scenario, controller: as :func:`sim.runner.run_scenario` takes them.
+        options: ``run_scenario`` keyword options, as sorted (name, value) pairs (hashable).
+        cost: a rough guess of the run's wall time (s), used only to start long runs first.
+    """
+
+    key: str
+    scenario: str
+    controller: str
+    options: tuple[tuple[str, Any], ...] = ()
+    cost: float = 1.0
+
+    @staticmethod
+    def make(key: str, scenario: str, controller: str, cost: float = 1.0, **options: Any) -> "RunSpec":
+        """A spec with ``options`` given as keywords."""
+        return RunSpec(key, scenario, controller, tuple(sorted(options.items())), cost)
+
+    def quick(self) -> "RunSpec":
+        """The spec with its simulated time capped at :data:`QUICK_DURATION_S`."""
+        from .scenarios import get_scenario
+
+        opts = dict(self.options)
+        full = float(opts.get("duration_s", get_scenario(self.scenario).duration_s))
+        opts["duration_s"] = min(full, QUICK_DURATION_S)
+        return RunSpec(self.key, self.scenario, self.controller, tuple(sorted(opts.items())), min(self.cost, 1.0))
+
+
+@dataclass(frozen=True)
+class RunFailure:
+    """A run that raised instead of returning a result (a bug or a bad spec, not a divergence).
+
+    Divergence and a singular Jacobian are results (:attr:`SimResult.stop_reason`); this is
+    everything else, with the traceback so the report can show it.
+    """
+
+    key: str
+    error: str
+    traceback: str = field(repr=False, default="")
+
+
+Runs = Mapping[str, Union["SimResult", RunFailure]]
+
+
+def run_one(spec: RunSpec) -> "tuple[str, SimResult | RunFailure, float]":
+    """Run one spec; returns (key, result or failure, wall seconds)."""
+    from .runner import run_scenario
+
+    start = time.perf_counter()
+    try:
+        result: "SimResult | RunFailure" = run_scenario(spec.scenario, spec.controller, "paper", **dict(spec.options))
+    except Exception as exc:  # noqa: BLE001 -- reported per run; one broken run must not lose the rest
+        result = RunFailure(spec.key, f"{type(exc).__name__}: {exc}", traceback.format_exc())
+    return spec.key, result, time.perf_counter() - start
+
+
+def _check_unique(specs: list[RunSpec]) -> None:
+    seen: dict[str, RunSpec] = {}
+    for s in specs:
+        if s.key in seen and seen[s.key] != s:
+            raise ScenarioError(f"two different runs share the key {s.key!r}: {seen[s.key]} and {s}")
+        seen[s.key] = s
+
+
+def run_all(
+    specs: Iterable[RunSpec],
+    workers: int = 2,
+    progress: Callable[[str, float, int, int], None] | None = None,
+) -> tuple[dict[str, "SimResult | RunFailure"], dict[str, float]]:
+    """Run every spec (duplicates of a key once) and return ({key: result}, {key: wall s}).
+
+    Args:
+        specs: the runs.
+        workers: worker processes (1: run in this process, no pool).
+        progress: called as ``progress(key, wall_s, done, total)`` after each run.
+
+    Raises:
+        ScenarioError: ``workers`` is not a positive integer, or two different specs share a key.
+    """
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+        raise ScenarioError(f"workers must be a positive integer, got {workers!r}")
+    todo = list(specs)
+    _check_unique(todo)
+    todo = list({s.key: s for s in todo}.values())
+    # Longest first: the pool then ends with short runs and both workers finish together.
+    todo.sort(key=lambda s: (-s.cost, s.key))
+    results: dict[str, "SimResult | RunFailure"] = {}
+    walls: dict[str, float] = {}
+
+    def collect(key: str, result: "SimResult | RunFailure", wall: float) -> None:
+        results[key] = result
+        walls[key] = wall
+        if progress is not None:
+            progress(key, wall, len(results), len(todo))
+
+    if workers == 1 or len(todo) <= 1:
+        for s in todo:
+            collect(*run_one(s))
+    else:
+        # spawn: a fresh interpreter per worker, so nothing of this process's state (MuJoCo,
+        # BLAS threads, matplotlib) is shared by fork; one thread of BLAS each, as two workers
+        # on two cores want.
+        env = {k: os.environ.get(k) for k in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")}
+        os.environ.update({k: "1" for k in env})
+        try:
+            with ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn")) as pool:
+                for key, result, wall in pool.map(run_one, todo, chunksize=1):
+                    collect(key, result, wall)
+        finally:
+            for k, v in env.items():
+                if v is None:
+                    os.environ.pop(k, None)
+                else:
+                    os.environ[k] = v
+    ordered = {s.key: results[s.key] for s in sorted(todo, key=lambda s: s.key)}
+    return ordered, {k: walls[k] for k in ordered}
+
+
+def finite(value: Any) -> float | None:
+    """A float for JSON: NaN and ±inf become None."""
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        return None
+    return v if math.isfinite(v) else None

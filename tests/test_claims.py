@@ -1,0 +1,144 @@
+"""The claims table: the comparison words as numbers, the records, and one evaluator that computes every verdict."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+from sim import claims as cl
+from sim.runset import RunFailure
+from sim.scenarios import SCENARIOS
+
+
+# ----------------------------------------------------------------------------- the comparisons
+def test_about_the_same_is_the_stated_ratio_or_the_resolution():
+    assert cl.same(1.0, cl.ABOUT_SAME_RATIO)
+    assert not cl.same(1.0, cl.ABOUT_SAME_RATIO * 1.001)
+    # Below the resolution any ratio is "the same": 1 um and 50 um at a 0.1 mm resolution.
+    assert cl.same(1e-6, 5e-5, cl.ERROR_RESOLUTION_M)
+    assert not cl.same(1e-6, 5e-5)
+
+
+def test_much_larger_needs_the_stated_ratio_and_more_than_the_resolution():
+    assert cl.much_larger(cl.MUCH_LARGER_RATIO, 1.0)
+    assert not cl.much_larger(0.999 * cl.MUCH_LARGER_RATIO, 1.0)
+    assert not cl.much_larger(9e-5, 1e-6, cl.ERROR_RESOLUTION_M)
+    assert cl.much_larger(1.0, 0.0)
+
+
+@given(st.floats(1e-9, 1e3), st.floats(1e-9, 1e3), st.sampled_from([0.0, cl.ERROR_RESOLUTION_M]))
+def test_no_pair_of_figures_is_both_about_the_same_and_larger(a, b, res):
+    assert not (cl.same(a, b, res) and (cl.larger(a, b, res) or cl.much_larger(a, b, res)))
+
+
+def test_every_threshold_a_claim_names_is_stated_with_its_reason():
+    stated = {t.name: t for t in cl.THRESHOLDS}
+    for claim in cl.CLAIMS:
+        for name in claim.thresholds:
+            assert name in stated, f"{claim.id} uses {name}, which THRESHOLDS does not state"
+    for t in cl.THRESHOLDS:
+        assert getattr(cl, t.name) == t.value and len(t.why) > 40
+
+
+# ----------------------------------------------------------------------------- the records
+def test_claim_records_are_unique_and_name_runs_that_exist():
+    ids = [c.id for c in cl.CLAIMS]
+    assert len(ids) == len(set(ids))
+    for c in cl.CLAIMS:
+        assert c.section and len(c.paper) > 15
+        for key in c.needs:
+            scenario, controller, *_ = key.split("/")
+            assert key in cl.EXTRA_RUNS or controller in SCENARIOS[scenario].controllers, f"{c.id} needs unknown run {key}"
+        assert set(c.may_stop) <= set(c.needs)
+
+
+def test_the_issue_claims_are_all_in_the_table():
+    prefixes = {c.id.split("/")[0] for c in cl.CLAIMS}
+    assert set(SCENARIOS) <= prefixes
+    # The Section 4.3 dynamic-consistency claim of the issue.
+    assert "wall/inertia-weight-self-motion-small" in {c.id for c in cl.CLAIMS}
+
+
+def test_paper_runs_cover_every_controller_the_paper_compares():
+    keys = {s.key for s in cl.paper_runs()}
+    for name, sc in SCENARIOS.items():
+        assert {f"{name}/{c}" for c in sc.controllers} <= keys
+    assert set(cl.EXTRA_RUNS) <= keys
+    only = {s.key for s in cl.paper_runs(("wall",))}
+    assert only == {"wall/velocity", "wall/torque", "wall/combined", "wall/combined/selection"}
+
+
+# ----------------------------------------------------------------------------- the evaluator
+@pytest.fixture(scope="module")
+def platform_runs():
+    """platform-force with its three controllers, cut to 1.5 s (the push starts at 1 s)."""
+    from sim.runner import run_scenario
+
+    return {f"platform-force/{c}": run_scenario("platform-force", c, duration_s=1.5) for c in ("velocity", "torque", "combined")}
+
+
+def _claim(cid):
+    return next(c for c in cl.CLAIMS if c.id == cid)
+
+
+def test_a_claim_whose_runs_are_missing_is_not_comparable_and_says_which():
+    out = cl.evaluate({}, claims=(_claim("wall/velocity-stiff"),))
+    assert out[0].verdict == "not comparable"
+    assert "wall/velocity" in out[0].reason and "not part of this reproduce" in out[0].reason
+
+
+def test_a_failed_or_stopped_run_makes_the_claim_not_comparable(platform_runs):
+    claim = _claim("platform-force/torque-moves-away")
+    failed = {"platform-force/torque": RunFailure("platform-force/torque", "ValueError: boom")}
+    assert "boom" in cl.evaluate(failed, claims=(claim,))[0].reason
+    stopped = {"platform-force/torque": dataclasses.replace(platform_runs["platform-force/torque"], stop_reason="diverged: test")}
+    out = cl.evaluate(stopped, claims=(claim,))[0]
+    assert out.verdict == "not comparable" and "diverged: test" in out.reason
+
+
+def test_a_run_the_claim_is_about_may_stop():
+    claim = _claim("large-circle/fixed-fails-at-boundary")
+    assert "large-circle/fixed" in claim.may_stop
+
+
+def test_verdicts_follow_the_figures_not_the_claim(platform_runs):
+    """The same claim flips when the evidence is changed: nothing is decided in advance."""
+    claim = _claim("platform-force/torque-larger-error")
+    torque = platform_runs["platform-force/torque"]
+    runs = dict(platform_runs)
+    # Give torque control a 1 mm error: now larger than the others by more than the resolution.
+    runs["platform-force/torque"] = dataclasses.replace(torque, metrics=dataclasses.replace(torque.metrics, max_error_m=1e-3))
+    assert cl.evaluate(runs, claims=(claim,))[0].verdict == "holds"
+    # And equal to velocity control's: not larger.
+    v = platform_runs["platform-force/velocity"].metrics.max_error_m
+    runs["platform-force/torque"] = dataclasses.replace(torque, metrics=dataclasses.replace(torque.metrics, max_error_m=v))
+    assert cl.evaluate(runs, claims=(claim,))[0].verdict == "does not hold"
+
+
+def test_swapping_the_controllers_results_turns_a_holding_claim_around(platform_runs):
+    claim = _claim("platform-force/torque-moves-away")
+    held = cl.evaluate(platform_runs, claims=(claim,))[0]
+    swapped = dict(platform_runs)
+    swapped["platform-force/torque"] = platform_runs["platform-force/velocity"]
+    turned = cl.evaluate(swapped, claims=(claim,))[0]
+    assert held.verdict == "holds", held.reason  # 0.5 s of 10 N moves the torque-driven platform > 1 mm
+    assert turned.verdict == "does not hold", turned.reason
+    assert held.figures["platform displacement [mm]"] > cl.NOTICEABLE_MOTION_M * 1e3 > turned.figures["platform displacement [mm]"]
+
+
+def test_a_judgement_that_raises_is_reported_not_lost(platform_runs):
+    def broken(ev):
+        raise KeyError("no such figure")
+
+    claim = cl.Claim("x/broken", "0", "a claim whose judgement is broken", ("platform-force/torque",), broken)
+    out = cl.evaluate(platform_runs, claims=(claim,))[0]
+    assert out.verdict == "not comparable" and "KeyError" in out.reason and "no such figure" in out.error
+
+
+def test_quick_runs_say_so_in_every_reason(platform_runs):
+    out = cl.evaluate(platform_runs, claims=(_claim("platform-force/velocity-combined-stay"),), quick=True)[0]
+    assert "quick run" in out.reason
+    assert out.verdict in cl.VERDICTS
