@@ -216,6 +216,17 @@ def _sensitivity_section(s: dict[str, Any], root: Path, figs: list[Path]) -> lis
                       r.get("velocity_mismatch"), r.get("diverged")] for r in rs]
         if rows:
             lines += _table(["scenario", unit, "AIAE [mm]", "max error [mm]", "μ (acceleration)", "velocity mismatch", "diverged"], rows)
+    for name, rs in s["mass"].items():
+        good = [r for r in rs if r.get("aiae_mm") is not None and not r.get("diverged")]
+        if good:
+            best = min(good, key=lambda r: r["aiae_mm"])
+            worst = max(good, key=lambda r: r["aiae_mm"])
+            if worst["aiae_mm"] == best["aiae_mm"]:
+                lines += [f"- **{name}**: the AIAE ({best['aiae_mm']:.4g} mm) does not change with the model's masses."]
+                continue
+            lines += [f"- **{name}**: the smallest AIAE is at mass scale {best['mass_scale']:g} ({best['aiae_mm']:.3g} mm), the "
+                      f"largest at {worst['mass_scale']:g} ({worst['aiae_mm']:.3g} mm, {_cell(worst.get('aiae_vs_true_model'))}× "
+                      "the true model's)."]
     for name, lim in s["limits"].items():
         lines += [f"- **{name}**: q̈_vc = q̈_v first fails (μ > {s['assumption_tol']:g}) at "
                   f"{_cell(lim.get('assumption_first_fails_hz'))} Hz going down from the stiffest servo and at "
@@ -249,7 +260,44 @@ def _analysis_section(a: dict[str, Any], root: Path, figs: list[Path]) -> list[s
     lines += _table(["run", "K_n", "servo [Hz]", "largest bound b", "K_n > bound", "ideal rate 2K_n", "guaranteed rate",
                      "measured rate", "max v / envelope", "within"], rows)
     lines += [f"- {n}" for n in a.get("notes", [])]
+    lines += _analysis_findings(a)
     return lines + [""] + [_img(p, root, "analysis") for p in figs] + [""]
+
+
+def _analysis_findings(a: dict[str, Any]) -> list[str]:
+    """The analysis tables read out: what grows with what (sentences built from the rows present)."""
+    out = ["", "**What the tables show.**", ""]
+    base = [r for r in a["force_step"] if r["weight"] == "inertia" and r["force_n"] == 0.5]
+    servo = sorted((r for r in base if r["controller"] == "combined"), key=lambda r: -r["servo_hz"])
+    torque = next((r for r in base if r["controller"] == "torque"), None)
+    if servo:
+        first, last = servo[0], servo[-1]
+        out.append(f"- Eq. 19 against MuJoCo at 0.5 N, inertia weight: {100 * first['discrepancy']:.3g} % for combined control "
+                   f"with a {first['servo_hz']:g} Hz servo" + (f", {100 * torque['discrepancy']:.3g} % for torque control" if torque else "")
+                   + f"; with the servo softened to {last['servo_hz']:g} Hz it is {100 * last['discrepancy']:.3g} % "
+                   f"(the platform moved {first['platform_moved_mm']:.3g} → {last['platform_moved_mm']:.3g} mm).")
+    sizes = sorted((r for r in a["force_step"] if r["weight"] == "inertia" and r["controller"] == "combined"
+                    and r["servo_hz"] == (servo[0]["servo_hz"] if servo else None)), key=lambda r: r["force_n"])
+    if len(sizes) > 1:
+        out.append("- Against the force: " + ", ".join(f"{100 * r['discrepancy']:.3g} % at {r['force_n']:g} N" for r in sizes)
+                   + f" (one-period floor {100 * sizes[0]['period_floor']:.3g} %); against Eq. 19's static error at the "
+                   "configuration the arm ends in, the steady error agrees to "
+                   + ", ".join(f"{100 * abs(r['steady_ratio_final_q'] - 1):.2g} %" for r in sizes) + ".")
+    for r in a["force_step"]:
+        if r["weight"] != "inertia":
+            out.append(f"- With the {r['weight']} weight (not dynamically consistent) the force also drives the null space: the "
+                       f"platform moves {r['platform_moved_mm']:.3g} mm, the arm {r['arm_moved_rad']:.3g} rad, and the frozen-q "
+                       f"prediction is {100 * r['discrepancy']:.3g} % off.")
+    lyap = sorted((r for r in a["lyapunov"] if r["above_bound"]), key=lambda r: -r["servo_hz"])
+    if lyap:
+        out.append("- v(t) with K_n above the bound: " + "; ".join(
+            f"{r['servo_hz']:g} Hz servo: max v/envelope {r['max_v_over_envelope']:.4g}, rate {r['measured_rate']:.3g} 1/s "
+            f"(ideal {r['ideal_rate']:.3g}, guaranteed {r['guaranteed_rate']:.3g})" for r in lyap) + ".")
+    below = [r for r in a["lyapunov"] if not r["above_bound"]]
+    if below:
+        out.append("- K_n below the bound (no guarantee, since the bound is sufficient, not necessary): " + "; ".join(
+            f"K_n = {r['kn']:g}: v decays at {r['measured_rate']:.3g} 1/s" for r in below) + ".")
+    return out
 
 
 def _runs_section(inp: ReportInputs) -> list[str]:
