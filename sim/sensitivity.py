@@ -188,8 +188,9 @@ def plot_sensitivity(summary: dict[str, Any], outdir: Path) -> list[Path]:
             axes[0, col].set(xlabel=label, ylabel="AIAE [mm]", title="combined control (red band: diverged)")
             axes[1, col].set(xlabel=label + (" (0 drawn at 0.5)" if group == "delay" else ""),
                              ylabel="μ: rms |q̈_v - q̈_vc| / rms |q̈_vc|")
-            axes[0, col].legend(fontsize=7)
-            axes[1, col].legend(fontsize=7)
+            for ax in axes[:, col]:
+                if ax.get_legend_handles_labels()[0]:
+                    ax.legend(fontsize=7)
         fig.tight_layout()
         paths.append(_save(fig, outdir / "sensitivity-servo.png"))
     return paths

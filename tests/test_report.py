@@ -79,3 +79,24 @@ def test_a_full_run_is_not_labelled_quick(tmp_path, runs):
     report, cj = _write(tmp_path, runs, quick=False)
     assert "QUICK" not in report.read_text()
     assert all("quick run" not in c["reason"] for c in _no_nan(cj.read_text())["claims"])
+
+
+def test_the_analysis_and_sensitivity_sections_are_written_from_their_runs(tmp_path, runs):
+    from numeric import load_model
+    from sim import analysis, sensitivity
+    from sim.runset import run_all
+
+    specs = [s for s in analysis.tasks(quick=True) if "/step/" in s.key]
+    specs += [s for s in sensitivity.tasks(quick=True) if s.key.startswith("sensitivity/bandwidth/slow-circle")]
+    sweep, _ = run_all(specs, workers=1)
+    model = load_model("paper")
+    an, sens = analysis.analyse(sweep, model), sensitivity.summarise(sweep)
+    figs = analysis.plot_analysis(sweep, model, tmp_path / "figures") + sensitivity.plot_sensitivity(sens, tmp_path / "figures")
+    inp = ReportInputs(runs=runs, walls={}, claims=evaluate(runs, quick=True), sensitivity=sens, analysis=an, quick=True,
+                       scenarios=("platform-force",), workers=1, total_wall_s=1.0, figures=figs)
+    report, cj = write_report(inp, tmp_path)
+    text = report.read_text()
+    assert "Eq. 19 against MuJoCo at 0.5 N" in text and "q̈_vc = q̈_v first fails" in text
+    assert "figures/analysis-eq19.png" in text and "figures/sensitivity-servo.png" in text
+    data = _no_nan(cj.read_text())
+    assert {r["run"] for r in data["analysis"]["force_step"]} == {s.key for s in specs if s.key.startswith("analysis/")}
