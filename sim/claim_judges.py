@@ -320,11 +320,12 @@ def obstacles_peak(ev: Evidence) -> Finding:
     en = np.hypot(*r.e.T)
     t_peak = float(r.t[int(np.argmax(en))])
     episodes = contact_episodes(r)
-    near = [ep for ep in episodes if ep[0] - RECOVERY_WINDOW_S <= t_peak <= ep[1] + RECOVERY_WINDOW_S]
+    near = [ep for ep in episodes if ep[0] <= t_peak <= ep[1] + RECOVERY_WINDOW_S]
     recovered = same(r.metrics.final_error_m, u.metrics.final_error_m, RES)
     figs = {"largest error [mm]": _mm(en.max()), "at [s]": t_peak, "contact episodes": len(episodes),
             "final error [mm]": _mm(r.metrics.final_error_m), "undisturbed final error [mm]": _mm(u.metrics.final_error_m)}
-    where = f"within {RECOVERY_WINDOW_S:g} s of the contact {near[0][0]:.3g}-{near[0][1]:.3g} s" if near else "away from any contact"
+    where = (f"during or within {RECOVERY_WINDOW_S:g} s after the contact {near[0][0]:.3g}-{near[0][1]:.3g} s" if near
+             else "not during or just after a contact")
     return Finding(figs, bool(near) and recovered,
                    f"the largest error ({_g(_mm(en.max()))} mm) comes at {t_peak:.3g} s, {where}; the error "
                    f"{'recovers' if recovered else 'does not recover'} to {_g(_mm(r.metrics.final_error_m))} mm.")

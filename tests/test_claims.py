@@ -142,3 +142,23 @@ def test_quick_runs_say_so_in_every_reason(platform_runs):
     out = cl.evaluate(platform_runs, claims=(_claim("platform-force/velocity-combined-stay"),), quick=True)[0]
     assert "quick run" in out.reason
     assert out.verdict in cl.VERDICTS
+
+
+def test_the_largest_error_counts_as_a_collisions_only_during_or_just_after_contact(platform_runs):
+    """A synthetic run: contact from 0.1 s to 0.2 s; the error peak placed after it, then before it."""
+    import numpy as np
+
+    base = platform_runs["platform-force/combined"]
+    t = base.t
+    force = np.where((t >= 0.1) & (t <= 0.2), 4.0, 0.0)
+    claim = _claim("obstacles/error-peaks-at-collisions")
+
+    def verdict(peak_at):
+        e = np.zeros_like(base.e)
+        e[np.searchsorted(t, peak_at), 0] = 0.05
+        run = dataclasses.replace(base, e=e, force=force)
+        return cl.evaluate({"obstacles/combined": run, "large-circle/combined": base}, claims=(claim,))[0].verdict
+
+    assert verdict(0.2 + 0.5 * cl.RECOVERY_WINDOW_S) == "holds"
+    assert verdict(0.2 + 1.1 * cl.RECOVERY_WINDOW_S) == "does not hold"
+    assert verdict(0.05) == "does not hold"  # before the contact: not caused by it
