@@ -203,4 +203,4 @@ def largest_eigenvalue(M: sp.Matrix, eps: Any = sp.Rational(1, 10**12)) -> tuple
     if a == b:  # an exact rational root: widen inside the gap to the next root
         gap = eps if len(intervals) == 1 else min(eps, (a - sp.Rational(intervals[-2][0][1])) / 2)
         a, b = a - gap, b + gap
-    return max(poly.real_roots()), a, b
+    return sp.CRootOf(poly, poly.count_roots() - 1), a, b

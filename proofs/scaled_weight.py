@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import sympy as sp
+from sympy.polys.matrices import DomainMatrix
 
 from symbolic.weights import scaled_weight
 
@@ -10,6 +11,12 @@ from .algebra import Generic, det, inv, is_positive_definite, largest_eigenvalue
 from .core import Context, Proof, Recorder
 
 _BLOCK = "W = [[H_v, H_vt], [H_tv, k H_t]]: the lower-left block is H_tv = H_vtᵀ (n_t × n_v), not H_vt"
+
+
+def _det_in(M: sp.Matrix, x: sp.Symbol) -> sp.Expr:
+    """det M for M polynomial in x with rational coefficients, in QQ[x] (SymPy's own det is slow here)."""
+    dom = sp.QQ[x]
+    return dom.to_sympy(DomainMatrix.from_Matrix(M.applyfunc(sp.expand)).convert_to(dom).det())
 
 
 def _body(rec: Recorder, ctx: Context) -> None:
@@ -61,8 +68,8 @@ def _body(rec: Recorder, ctx: Context) -> None:
                   "Sylvester's criterion, exact, at rational k bracketing λ_max(H_t⁻¹ H_tv H_v⁻¹ H_vt)",
                   detail=f"λ_max ≈ {float(lam):.6g}")
         kk = sp.Symbol("kk")
-        p = sp.expand(det(H_v) * (kk * H_t - H_tv * inv(H_v) * H_vt).det(method="berkowitz"))
-        char = (kk * sp.eye(r.nt) - M).det(method="berkowitz")
+        p = det(H_v) * _det_in(kk * H_t - H_tv * inv(H_v) * H_vt, kk)
+        char = _det_in(kk * sp.eye(r.nt) - M, kk)
         rec.zero("det W(k) = det H_v · det H_t · charpoly(H_t⁻¹ S)(k), whose largest root is λ_max: W(λ_max) is "
                  "singular and the bound is sharp", sp.Matrix([sp.expand(p - det(H_v) * det(H_t) * char)]),
                  "polynomial identity in k with exact rational coefficients")

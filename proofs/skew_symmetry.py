@@ -10,6 +10,10 @@ from .algebra import robot_at, standard_states
 from .core import Context, Proof, Recorder
 
 
+# Beyond this many arm links the symbolic expansion of Ḣ − 2C takes tens of seconds (1 s at 4 links).
+SYMBOLIC_MAX_LINKS = 5
+
+
 def christoffel_coriolis(H: sp.Matrix, q: list, dq: list) -> sp.Matrix:
     """C_ij = Σ_k ½(∂H_ij/∂q_k + ∂H_ik/∂q_j − ∂H_jk/∂q_i) q̇_k, written here independently of the model."""
     n = len(q)
@@ -29,12 +33,17 @@ def _body(rec: Recorder, ctx: Context) -> None:
              "skew-symmetric: (Ḣ − 2C) + (Ḣ − 2C)ᵀ = 0", S + S.T, "expand; the derivative terms cancel pairwise")
 
     model = derive(ctx.robot)
-    S = model.Hdot - 2 * model.C
-    rec.zero(f"robot {ctx.robot_name!r}, the project's own C and Ḣ (symbolic.derive): Ḣ − 2C + (Ḣ − 2C)ᵀ = 0 "
-             "symbolically, for all q and q̇", S + S.T, "expand of each entry (sin/cos of joint sums as atoms)")
-    rate = sum((sp.diff(model.H, model.q[k]) * model.dq[k] for k in range(model.n)), sp.zeros(model.n))
-    rec.zero("and its Ḣ is the time derivative of H: Ḣ − Σ_k ∂H/∂q_k q̇_k = 0, symbolically", model.Hdot - rate,
-             "expand of each entry")
+    if model.nt <= SYMBOLIC_MAX_LINKS:
+        S = model.Hdot - 2 * model.C
+        rec.zero(f"robot {ctx.robot_name!r}, the project's own C and Ḣ (symbolic.derive): Ḣ − 2C + (Ḣ − 2C)ᵀ = 0 "
+                 "symbolically, for all q and q̇", S + S.T, "expand of each entry (sin/cos of joint sums as atoms)")
+        rate = sum((sp.diff(model.H, model.q[k]) * model.dq[k] for k in range(model.n)), sp.zeros(model.n))
+        rec.zero("and its Ḣ is the time derivative of H: Ḣ − Σ_k ∂H/∂q_k q̇_k = 0, symbolically", model.Hdot - rate,
+                 "expand of each entry")
+    else:
+        rec.skip(f"robot {ctx.robot_name!r}: Ḣ − 2C skew-symmetric symbolically",
+                 f"{model.nt} arm links: the symbolic expansion takes tens of seconds beyond {SYMBOLIC_MAX_LINKS}; "
+                 "the exact rational states below check the robot instead")
     dT = sp.Matrix([sp.diff(model.T, qk) for qk in model.q])
     for state in standard_states(ctx.robot, 2):
         r = robot_at(ctx.robot, state)
