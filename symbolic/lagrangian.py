@@ -116,13 +116,29 @@ def lagrangian(spec: RobotSpec, q: Sequence[Any], dq: Sequence[Any], b: Backend)
         for j in range(i):
             H[i][j] = H[j][i]
 
-    # ∂H/∂q_k for the joints H depends on; symmetric, so only the upper triangle is derived.
-    upper = [(i, j) for i in range(n) for j in range(i, n)]
-    dH_upper = b.jacobian([H[i][j] for i, j in upper], [q[k] for k in active])
+    # ∂H/∂q_k by the product rule on H = Σ m Jcᵀ Jc: ∂H_ij/∂q_k = Σ m (∂Jc_iᵀ/∂q_k Jc_j + Jc_iᵀ ∂Jc_j/∂q_k).
+    # Differentiating the assembled H instead costs SymPy ~90 % of the derivation on an 8-link
+    # arm (its entries are long sums of products); the COM Jacobians are short sums of sines and
+    # cosines, so their derivatives are cheap. The rotational and armature terms are constant.
     dH = {k: [[zero] * n for _ in range(n)] for k in range(n)}
-    for row, (i, j) in enumerate(upper):
+    for kb, body in enumerate(ch.bodies):
+        cols = (jc[2 * kb], jc[2 * kb + 1])
+        dcols = [b.jacobian(col, [q[k] for k in active]) for col in cols]
         for a, k in enumerate(active):
-            dH[k][i][j] = dH[k][j][i] = dH_upper[row][a]
+            for i in range(n):
+                for j in range(i, n):
+                    terms = []
+                    for col, dcol in zip(cols, dcols):
+                        if not (b.is_zero(dcol[i][a]) or b.is_zero(col[j])):
+                            terms.append(dcol[i][a] * col[j])
+                        if not (b.is_zero(col[i]) or b.is_zero(dcol[j][a])):
+                            terms.append(col[i] * dcol[j][a])
+                    if terms:
+                        dH[k][i][j] = dH[k][i][j] + body.mass * _sum(b, terms)
+        for k in active:
+            for i in range(n):
+                for j in range(i):
+                    dH[k][i][j] = dH[k][j][i]
 
     def christoffel(i: int, j: int, k: int) -> Any:
         parts = [dH[k][i][j], dH[j][i][k]]
