@@ -18,6 +18,7 @@ from . import build
 from .control_laws import Gains, Reference, check_reference, control_acceleration, null_space_law, task_law
 from .model import NumericModel
 from .projectors import projection
+from .state import as_state as _state
 from .weights import DEFAULT_SCALED_K, Weight, weight_by_name
 
 __all__ = ["BACKENDS", "CONTROLLERS", "CORIOLIS_VELOCITIES", "Command"]
@@ -74,15 +75,6 @@ def _as_weight(weight: "Weight | str", k: float | None) -> Weight:
     if k is not None:
         raise WeightError(f"k is the scaled weight's parameter; weight {weight!r} takes none")
     return weight_by_name(weight)
-
-
-def _state(value: Any, n: int, name: str) -> Array:
-    if type(value) is np.ndarray and value.dtype == np.float64 and value.shape == (n,):
-        return value
-    arr = np.asarray(value, dtype=float)
-    if arr.shape != (n,):
-        raise StateError(f"{name} must be a 1-D array of {n} numbers, got shape {arr.shape}")
-    return arr
 
 
 class _AccelerationLaw:

@@ -45,6 +45,7 @@ from . import build
 from .control_laws import Gains, Reference, check_reference
 from .model import NumericModel
 from .projectors import MAX_CONDITION
+from .state import as_state as _vector
 
 __all__ = ["GENERATED_WEIGHTS", "GeneratedCombinedLaw", "GeneratedStep", "combined_law_functions", "generated_combined_law"]
 
@@ -161,13 +162,6 @@ def combined_law_functions(spec: RobotSpec, weight: str) -> list[tuple[ca.Functi
     step_spec = FunctionSpec("step", _STEP_INPUTS, (("ddq_c", n, 1), ("tau", n, 1), ("dqc_next", n, 1), ("e", m, 1), ("x", m, 1), ("kappa", 1, 1)))
     proj_spec = FunctionSpec("projection", ("q", "dq", "k"), (("Jpinv", n, m), ("N", n, n), ("Ndot", n, n)))
     return [(step, step_spec), (projection, proj_spec)]
-
-
-def _vector(value: Any, size: int, name: str) -> Array:
-    arr = np.asarray(value, dtype=float)
-    if arr.shape != (size,):
-        raise StateError(f"{name} must be a 1-D array of {size} numbers, got shape {arr.shape}")
-    return arr
 
 
 def _source_path(spec: RobotSpec, weight: str) -> Path:

@@ -29,27 +29,13 @@ from symbolic.errors import StateError
 from symbolic.robot import RobotSpec, load_robot
 
 from . import build
+from .state import as_state as _as_state
 
 __all__ = ["NumericModel", "load_model", "BACKENDS"]
 
 BACKENDS = ("auto", "c", "numpy")
 Array = np.ndarray
 _F64 = np.dtype(np.float64)
-
-
-def _as_state(value: Any, n: int, name: str) -> Array:
-    """``value`` as a float64 vector of length n, or a StateError saying what is wrong."""
-    if type(value) is np.ndarray and value.dtype == np.float64 and value.shape == (n,):
-        return value
-    try:
-        arr = np.asarray(value)
-    except Exception as exc:  # ragged lists and the like
-        raise StateError(f"{name} must be a 1-D array of {n} floats, got {type(value).__name__} ({exc})") from None
-    if arr.dtype.kind not in "fiu" or arr.dtype == np.bool_:
-        raise StateError(f"{name} must be a 1-D array of {n} floats, got dtype {arr.dtype}")
-    if arr.shape != (n,):
-        raise StateError(f"{name} must be a 1-D array of {n} floats (shape ({n},)), got shape {arr.shape}")
-    return np.ascontiguousarray(arr, dtype=np.float64)
 
 
 def _nonfinite(names: tuple[str, ...], values: tuple[Array, ...], n: int, index: int) -> StateError:

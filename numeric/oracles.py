@@ -22,6 +22,8 @@ from numpy.typing import ArrayLike, NDArray
 from symbolic.errors import StateError
 from symbolic.robot import RobotSpec, load_robot
 
+from .state import as_state
+
 if TYPE_CHECKING:
     import mujoco
     import pinocchio
@@ -43,12 +45,7 @@ class ModelTerms(NamedTuple):
 
 
 def _state(value: ArrayLike, n: int, what: str) -> Array:
-    arr = np.asarray(value, dtype=float)
-    if arr.ndim != 1 or arr.shape[0] != n:
-        raise StateError(f"{what} must be a 1-D array of {n} numbers (x, y, yaw, q1 …), got shape {arr.shape}")
-    if not np.all(np.isfinite(arr)):
-        raise StateError(f"{what} must be finite, got {arr}")
-    return arr
+    return as_state(value, n, what, finite=True)
 
 
 def pinocchio_model(robot: "RobotSpec | str") -> "pinocchio.Model":

@@ -30,6 +30,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
+from .plotting import save_figure
 from .runset import RunSpec, Runs, finite
 
 if TYPE_CHECKING:
@@ -281,7 +282,7 @@ def plot_analysis(runs: Runs, model: Any, outdir: Path) -> list[Path]:
                    ylabel="task error [mm]")
             ax.legend(fontsize=7)
         fig.tight_layout()
-        paths.append(_save(fig, outdir / "analysis-eq19.png"))
+        paths.append(save_figure(fig, outdir / "analysis-eq19.png"))
     summary = analyse(runs, model)
     steps = [r for r in summary["force_step"]
              if r["controller"] == "combined" and r["weight"] == "inertia" and r["force_n"] == STEP_FORCE_N]
@@ -299,7 +300,7 @@ def plot_analysis(runs: Runs, model: Any, outdir: Path) -> list[Path]:
             ax[1].legend(fontsize=7)
         ax[1].set(xlabel="platform servo bandwidth [Hz]", ylabel="decay rate of v [1/s]", title=f"v(t), K_n = {LYAPUNOV_KN[0]:g}")
         fig.tight_layout()
-        paths.append(_save(fig, outdir / "analysis-servo.png"))
+        paths.append(save_figure(fig, outdir / "analysis-servo.png"))
     keys = [k for k in sorted(ok) if k.startswith("analysis/lyapunov/")]
     if keys:
         fig, ax = plt.subplots(figsize=(7, 4.5))
@@ -311,14 +312,5 @@ def plot_analysis(runs: Runs, model: Any, outdir: Path) -> list[Path]:
         ax.set_ylim(bottom=1e-12)
         ax.legend(fontsize=7)
         fig.tight_layout()
-        paths.append(_save(fig, outdir / "analysis-lyapunov.png"))
+        paths.append(save_figure(fig, outdir / "analysis-lyapunov.png"))
     return paths
-
-
-def _save(fig: Any, path: Path) -> Path:
-    import matplotlib.pyplot as plt
-
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
-    return path

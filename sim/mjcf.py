@@ -31,6 +31,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from symbolic.errors import ScenarioError, StateError
 from symbolic.robot import RobotSpec, load_robot
+from numeric.state import as_state
 
 if TYPE_CHECKING:  # MuJoCo is imported only by the functions that need it.
     import mujoco
@@ -299,12 +300,7 @@ def _robot_addresses(model: "mujoco.MjModel") -> tuple[NDArray[np.intp], NDArray
 
 
 def _state_vector(value: ArrayLike, n: int, what: str) -> NDArray[np.float64]:
-    arr = np.asarray(value, dtype=float)
-    if arr.ndim != 1 or arr.shape[0] != n:
-        raise StateError(f"{what} must be a 1-D array of {n} numbers (x, y, yaw, q1 …), got shape {arr.shape}")
-    if not np.all(np.isfinite(arr)):
-        raise StateError(f"{what} must be finite, got {arr}")
-    return arr
+    return as_state(value, n, what, finite=True)
 
 
 def set_state(

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
-from typing import TYPE_CHECKING, Sequence
+from typing import TYPE_CHECKING, Any, Sequence
 
 import numpy as np
 from numpy.typing import NDArray
@@ -22,9 +22,19 @@ if TYPE_CHECKING:
 
     from .runner import SimResult
 
-__all__ = ["arm_points", "plot_result", "plot_top_view"]
+__all__ = ["arm_points", "plot_result", "plot_top_view", "save_figure"]
 
 Array = NDArray[np.float64]
+
+
+def save_figure(fig: "Any", path: Path, dpi: int = 100) -> Path:
+    """Write ``fig`` as a PNG at ``path`` (making its folder) and close it; returns the path."""
+    import matplotlib.pyplot as plt
+
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=dpi)
+    plt.close(fig)
+    return path
 
 
 def arm_points(spec: RobotSpec, q: Array) -> Array:

@@ -22,6 +22,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from .plotting import save_figure
 from .runset import RunFailure, RunSpec, Runs, finite
 
 if TYPE_CHECKING:
@@ -169,7 +170,7 @@ def plot_sensitivity(summary: dict[str, Any], outdir: Path) -> list[Path]:
         ax.set(xlabel="controller's mass / true mass", ylabel="AIAE [mm]", title="Tracking against model mass error")
         ax.legend(fontsize=7)
         fig.tight_layout()
-        paths.append(_save(fig, outdir / "sensitivity-mass.png"))
+        paths.append(save_figure(fig, outdir / "sensitivity-mass.png"))
     if summary["bandwidth"] or summary["delay"]:
         fig, axes = plt.subplots(2, 2, figsize=(11, 7))
         for col, (group, field, label) in enumerate((("bandwidth", "servo_hz", "platform servo bandwidth [Hz]"),
@@ -192,14 +193,5 @@ def plot_sensitivity(summary: dict[str, Any], outdir: Path) -> list[Path]:
                 if ax.get_legend_handles_labels()[0]:
                     ax.legend(fontsize=7)
         fig.tight_layout()
-        paths.append(_save(fig, outdir / "sensitivity-servo.png"))
+        paths.append(save_figure(fig, outdir / "sensitivity-servo.png"))
     return paths
-
-
-def _save(fig: Any, path: Path) -> Path:
-    import matplotlib.pyplot as plt
-
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
-    return path
