@@ -21,7 +21,7 @@ from __future__ import annotations
 import re
 from dataclasses import dataclass
 from importlib import metadata
-from typing import Sequence
+from typing import Any, Sequence
 
 import casadi as ca
 import sympy as sp
@@ -91,7 +91,7 @@ def read_banner_hash(text: str) -> str | None:
     return match.group(1) if match else None
 
 
-def _model_outputs(model: SymbolicModel, name: str) -> dict[str, object]:
+def _model_outputs(model: SymbolicModel, name: str) -> dict[str, Any]:
     if name == "terms":
         return {
             "H": model.H,
@@ -152,7 +152,7 @@ def model_c_source(model: SymbolicModel) -> str:
             f"model_{spec.name}", inputs, exprs, list(spec.inputs), [o for o, _, _ in spec.outputs], {"cse": True}
         )
         functions.append((fn, spec))
-    banner = banner_lines(model.spec.name, model.spec.content_hash, f"CasADi {ca.__version__}")
+    banner = banner_lines(model.spec.name, model.spec.content_hash, f"CasADi {_version('casadi')}")
     return c_source(functions, banner)
 
 
