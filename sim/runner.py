@@ -48,7 +48,7 @@ __all__ = ["RUN_OPTIONS", "SimResult", "arm_servo_for", "build_plant", "run_scen
 Array = NDArray[np.float64]
 
 #: Options of the run itself (the rest go to :func:`sim.scenarios.apply_options`).
-RUN_OPTIONS = ("mass_scale", "backend", "resync", "damping", "record_hz", "q0", "raise_on_divergence")
+RUN_OPTIONS = ("mass_scale", "backend", "resync", "damping", "max_condition", "record_hz", "q0", "raise_on_divergence")
 
 
 @dataclass
@@ -225,6 +225,11 @@ def _controller_options(scenario: Scenario, controller: str, run: dict[str, Any]
         opts["k"] = scenario.k
     if run.get("damping") is not None:
         opts["damping"] = run["damping"]
+    if run.get("max_condition") is not None:
+        limit = run["max_condition"]
+        if not (isinstance(limit, (int, float)) and math.isfinite(limit) and limit > 1):
+            raise ScenarioError(f"max_condition must be a finite number > 1 (a condition number), got {limit!r}")
+        opts["max_condition"] = float(limit)
     if controller in ("combined", "velocity"):
         opts["period"] = 1.0 / scenario.rate_hz
     if controller == "velocity" and scenario.velocity_loop_hz is not None:
@@ -247,11 +252,12 @@ def _use_generated(controller: str, scenario: Scenario, run: dict[str, Any]) -> 
     if backend not in ("auto", "generated", "numpy"):
         raise ScenarioError(f"backend {backend!r} is not one of auto, generated, numpy")
     possible = (controller in ("combined", "torque") and scenario.weight in GENERATED_WEIGHTS
-                and run.get("damping") is None and build.find_compiler() is not None)
+                and run.get("damping") is None and run.get("max_condition") is None
+                and build.find_compiler() is not None)
     if backend == "generated" and not possible:
         raise ScenarioError(
             f"backend 'generated' needs the combined or torque controller, a weight in {GENERATED_WEIGHTS}, "
-            f"no damping and a C compiler; got controller {controller!r}, weight {scenario.weight!r}"
+            f"no damping, the default max_condition and a C compiler; got controller {controller!r}, weight {scenario.weight!r}"
         )
     return possible and backend != "numpy"
 
@@ -276,7 +282,9 @@ def run_scenario(scenario: "str | Scenario", controller: str, robot: "str | Robo
             (:data:`RUN_OPTIONS`): ``mass_scale`` (the controller's model has every mass × this:
             model mismatch), ``backend`` (``auto``/``generated``/``numpy`` for torque and
             combined control), ``coriolis_velocity``, ``resync`` (combined control), ``damping``
-            (damped J#), ``record_hz`` (time-series rate; default every step for runs of up to
+            (damped J#), ``max_condition`` (stop with SingularityError above this condition number
+            of J W⁻¹ Jᵀ, e.g. 1e5 to stop the fixed arm at its workspace boundary as the paper's
+            does, rather than follow it until the torques diverge), ``record_hz`` (time-series rate; default every step for runs of up to
             10,000 steps, else 200 Hz), ``q0`` (initial configuration), ``raise_on_divergence``.
 
     Returns:

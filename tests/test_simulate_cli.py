@@ -93,3 +93,22 @@ def test_a_robot_file_nobody_wrote_into_the_tests_runs(capsys: pytest.CaptureFix
                                   "--duration", "0.5", "--json")
         assert code == 0, err
         assert out is not None and out["robot"] == str(path) and not out["diverged"]
+
+
+def test_a_condition_limit_stops_the_fixed_arm_at_its_workspace_boundary_with_exit_4(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    # Without the limit the fixed arm follows the circle past full stretch until MuJoCo diverges
+    # (13.0 s); with it the controller stops first, as the paper's manipulator does (Fig. 17).
+    code = main(["simulate", "--scenario", "large-circle", "--controller", "fixed", "--json",
+                 "--duration", "14", "--max-condition", "1e5"])
+    out = json.loads(capsys.readouterr().out)
+    assert code == 4
+    assert not out["diverged"]
+    assert 12.0 < out["duration_s"] < 13.005
+    assert "SingularityError" in out["stop_reason"]
+
+
+def test_a_condition_limit_of_one_or_less_is_refused(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["simulate", "--scenario", "small-circle", "--controller", "fixed", "--max-condition", "1"]) == 2
+    assert "max_condition must be a finite number > 1" in capsys.readouterr().err

@@ -28,7 +28,8 @@ _OPTIONS = {
     "servo_integral_ratio": "servo_integral_ratio", "servo_delay": "servo_delay_steps",
     "servo_command_rate": "servo_command_rate_hz", "arm_servo_bandwidth": "arm_servo_bandwidth_hz",
     "force": "force", "force_point": "force_point", "wall_stiffness": "wall_stiffness", "sonar_noise": "sonar_noise",
-    "mass_scale": "mass_scale", "backend": "backend", "damping": "damping", "record_hz": "record_hz",
+    "mass_scale": "mass_scale", "backend": "backend", "damping": "damping", "max_condition": "max_condition",
+    "record_hz": "record_hz",
 }
 
 
@@ -72,6 +73,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     r.add_argument("--mass-scale", type=float, help="the controller's model has every mass × this (model mismatch)")
     r.add_argument("--backend", choices=("auto", "generated", "numpy"), help="torque/combined law: generated C or NumPy")
     r.add_argument("--damping", type=float, help="damped generalized inverse with this λ")
+    r.add_argument(
+        "--max-condition", type=float,
+        help="stop (exit 4) when J W⁻¹ Jᵀ's condition number exceeds this (default 1/√ε ≈ 6.7e7)",
+    )
     r.add_argument("--record-hz", type=float, help="time-series sampling rate (Hz)")
 
 
