@@ -25,6 +25,7 @@ from symbolic.robot import ROBOTS_DIR, RobotSpec
 
 __all__ = [
     "C_FILE",
+    "Compilation",
     "GENERATED_DIR",
     "PY_FILE",
     "CFLAGS",
@@ -84,13 +85,16 @@ class Generated:
     py_file: Path
 
 
-def generate(spec: RobotSpec, out: Path, *, c: bool = True, numpy: bool = True) -> Generated:
-    """Derive ``spec`` and write its generated C and/or NumPy code into ``out``."""
+def generate(spec: RobotSpec, out: Path, *, c: bool = True, numpy: bool = True, cache: bool = True) -> Generated:
+    """Derive ``spec`` and write its generated C and/or NumPy code into ``out``.
+
+    ``cache=False`` derives from nothing instead of reusing an earlier derivation.
+    """
     c_path, py_path = out / C_FILE, out / PY_FILE
     if c:
-        _atomic_write(c_path, model_c_source(derive(spec, "casadi")))
+        _atomic_write(c_path, model_c_source(derive(spec, "casadi", cache=cache)))
     if numpy:
-        _atomic_write(py_path, model_numpy_source(derive(spec, "sympy")))
+        _atomic_write(py_path, model_numpy_source(derive(spec, "sympy", cache=cache)))
     return Generated(c_path, py_path)
 
 
@@ -134,11 +138,32 @@ def find_compiler() -> str | None:
     return None
 
 
-def compile_shared(c_file: Path, so_file: Path) -> subprocess.Popen[bytes]:
-    """Start compiling ``c_file`` into ``so_file`` (atomically); returns the running process.
+@dataclass
+class Compilation:
+    """A running compiler process that writes ``target`` once :meth:`wait` succeeds."""
 
-    Returned rather than waited for so that derivation can overlap the compiler
-    (see :func:`numeric.derive_all`). Call :func:`wait_compiled` on the result.
+    process: subprocess.Popen[bytes]
+    tmp: Path
+    target: Path
+    command: list[str]
+
+    def wait(self) -> Path:
+        """Wait for the compiler; move the library into place or raise :class:`CompilerError`."""
+        _, err = self.process.communicate()
+        if self.process.returncode != 0:
+            self.tmp.unlink(missing_ok=True)
+            raise CompilerError(
+                f"`{' '.join(self.command)}` failed ({self.process.returncode}):\n{err.decode(errors='replace')[-2000:]}"
+            )
+        os.replace(self.tmp, self.target)
+        return self.target
+
+
+def compile_shared(c_file: Path, so_file: Path) -> Compilation:
+    """Start compiling ``c_file`` into ``so_file`` (atomically) and return without waiting.
+
+    Not waited for so that derivation can overlap the compiler (see
+    :func:`numeric.derive_all.derive_all`); call :meth:`Compilation.wait` on the result.
     """
     cc = find_compiler()
     if cc is None:
@@ -148,20 +173,8 @@ def compile_shared(c_file: Path, so_file: Path) -> subprocess.Popen[bytes]:
     so_file.parent.mkdir(parents=True, exist_ok=True)
     tmp = so_file.with_name(f".{so_file.name}.{os.getpid()}.tmp")
     cmd = [cc, *CFLAGS, "-o", str(tmp), str(c_file), "-lm"]
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
-    proc.args_tmp = (tmp, so_file, cmd)  # type: ignore[attr-defined]
-    return proc
-
-
-def wait_compiled(proc: subprocess.Popen[bytes]) -> Path:
-    """Wait for :func:`compile_shared`; move the library into place or raise :class:`CompilerError`."""
-    tmp, so_file, cmd = proc.args_tmp  # type: ignore[attr-defined]
-    _, err = proc.communicate()
-    if proc.returncode != 0:
-        tmp.unlink(missing_ok=True)
-        raise CompilerError(f"`{' '.join(cmd)}` failed ({proc.returncode}):\n{err.decode(errors='replace')[-2000:]}")
-    os.replace(tmp, so_file)
-    return so_file
+    process = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    return Compilation(process, tmp, so_file, cmd)
 
 
 def library_path(c_file: Path) -> Path:
@@ -174,5 +187,5 @@ def shared_library(c_file: Path) -> Path:
     """The compiled library of ``c_file`` in the cache, compiling it once."""
     so_file = library_path(c_file)
     if not so_file.exists():
-        wait_compiled(compile_shared(c_file, so_file))
+        compile_shared(c_file, so_file).wait()
     return so_file

@@ -5,8 +5,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
-from symbolic.codegen import model_c_source, model_numpy_source
-from symbolic.model import _assemble
 from symbolic.robot import RobotSpec
 
 from . import build
@@ -28,13 +26,12 @@ def derive_all(spec: RobotSpec, out: Path, *, so_file: Path | None = None) -> De
     of the two rather than their sum.
     """
     out = Path(out)
-    c_file, py_file = out / build.C_FILE, out / build.PY_FILE
-    build._atomic_write(c_file, model_c_source(_assemble(spec, "casadi")))
+    c_file = build.generate(spec, out, numpy=False, cache=False).c_file
     if so_file is None:
         so_file = build.library_path(c_file)
-    proc = build.compile_shared(c_file, so_file)
+    compilation = build.compile_shared(c_file, so_file)
     try:
-        build._atomic_write(py_file, model_numpy_source(_assemble(spec, "sympy")))
+        py_file = build.generate(spec, out, c=False, cache=False).py_file
     finally:
-        build.wait_compiled(proc)
+        compilation.wait()
     return Derived(c_file, py_file, so_file)

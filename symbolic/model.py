@@ -73,7 +73,7 @@ class SymbolicModel:
     def _block(self, M: Any, rows: str, cols: str) -> Any:
         nv, n = self.nv, self.n
         r = slice(0, nv) if rows == "v" else slice(nv, n)
-        c = slice(0, nv) if cols == "v" else slice(nv, n) if cols == "t" else slice(0, M.shape[1])
+        c = slice(0, nv) if cols == "v" else slice(nv, n)
         return M[r, c]
 
     # Eq. 2 blocks, named as in the paper.
@@ -167,7 +167,7 @@ def _derive_cached(spec: RobotSpec, name: str) -> SymbolicModel:
     return _assemble(spec, name)
 
 
-def derive(robot: "str | RobotSpec", backend: str = "sympy") -> SymbolicModel:
+def derive(robot: "str | RobotSpec", backend: str = "sympy", *, cache: bool = True) -> SymbolicModel:
     """Derive the Lagrangian model and task kinematics of a robot.
 
     Args:
@@ -175,11 +175,13 @@ def derive(robot: "str | RobotSpec", backend: str = "sympy") -> SymbolicModel:
         backend: ``"sympy"`` for exact closed forms (rational parameters, no simplification;
             use :func:`sympy.cse` or simplify single entries for display), ``"casadi"`` for SX
             graphs that code is generated from.
+        cache: reuse an earlier derivation of the same robot (False: derive from nothing,
+            as ``combined-control derive`` and its benchmark do).
     """
     if backend not in ("sympy", "casadi"):
         raise ValueError(f"unknown backend {backend!r}; use 'sympy' or 'casadi'")
     spec = load_robot(robot)
-    return _derive_cached(spec, backend)
+    return _derive_cached(spec, backend) if cache else _assemble(spec, backend)
 
 
 def closed_form(expr: sp.Expr) -> sp.Expr:
