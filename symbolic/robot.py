@@ -4,7 +4,31 @@ A robot file is TOML (see ``DESIGN.md``, the robot-file contract). q = [x, y, ya
 the platform's world position and heading, then the arm's joint angles, each relative to the
 previous link (q1 relative to the platform heading). Every field is validated when the file is
 read; a wrong, missing or unknown key raises :class:`RobotFileError` naming the file, the table,
-the key and the rule it broke.
+the key and the rule it broke (every stale ``[assumptions]`` key at once).
+
+Every number must be finite and lie in a physical range (SI units; see ``_BOUNDS`` for why):
+
+==============================================  ====================================
+``length`` (link), ``radius``                   1e-3 … 100 m
+``com`` (link), each entry of ``mount``         −100 … 100 m
+``mass`` (platform, link)                       1e-3 … 1e6 kg
+``inertia`` (platform, link)                    1e-9 … 1e8 kg m²
+``armature``                                    0 … 1e3 kg m²
+``damping``                                     0 … 1e6 N m s/rad
+``max_torque``                                  > 0, ≤ 1e6 N m
+``limits`` = [lo, hi]                           −1e3 … 1e3 rad, lo < hi
+``max_speed``, ``max_yaw_rate``, ``max_accel``  > 0, ≤ 1e3 (m/s, rad/s, m/s²)
+``max_yaw_accel``                               > 0, ≤ 1e4 rad/s²
+``gravity`` = [gx, gy, gz]                      magnitude ≤ 1e3 m/s²
+==============================================  ====================================
+
+``com`` is the centre of mass's distance along the link from its joint. It need not lie in
+[0, length]: a counterweight puts it behind the joint (com < 0), a loaded or bent link beyond
+its end; both are physical and accepted.
+
+``name`` is at most 100 characters and ``description`` at most 1000, neither with control
+characters. A robot file is at most :data:`MAX_FILE_BYTES` (1 MiB) and is refused unparsed
+when larger. (These limits are defence in depth: generated code never trusts a name.)
 """
 
 from __future__ import annotations
@@ -12,7 +36,9 @@ from __future__ import annotations
 import hashlib
 import json
 import math
+import reprlib
 import tomllib
+import unicodedata
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Mapping
@@ -20,6 +46,7 @@ from typing import Any, Mapping
 from .errors import RobotFileError
 
 __all__ = [
+    "MAX_FILE_BYTES",
     "MAX_LINKS",
     "Link",
     "Platform",
@@ -30,48 +57,71 @@ __all__ = [
 ]
 
 MAX_LINKS = 8
+# A robot file is a few kilobytes (the paper's is 3 KB). tomllib parses about 1 MB a second
+# on a shared machine, so a 50 MB file would keep the reader busy for a minute before any rule
+# is checked: anything larger than this is refused unread.
+MAX_FILE_BYTES = 1 << 20
+# Names and descriptions are copied into messages, banners and reports; none needs more.
+MAX_NAME_CHARS = 100
+MAX_DESCRIPTION_CHARS = 1000
 ROBOTS_DIR = Path(__file__).resolve().parent / "robots"
 
-# name -> (required, rule); rule is one of "positive", "nonnegative", "finite", "vec2", "vec3", "range", "str"
-_TOP_KEYS: dict[str, tuple[bool, str]] = {
-    "name": (True, "str"),
-    "description": (False, "str"),
-    "gravity": (False, "vec3"),
-    "platform": (True, "table"),
-    "arm": (True, "tables"),
-    "assumptions": (False, "assumptions"),
+# The physical ranges (SI units). Each spans far more than any mobile manipulator needs (a
+# gram to a thousand tonnes, a millimetre to a hundred metres) while keeping every entry of
+# H, C q̇ and g below ~1e13 for any state of unit size, so that no product in the model or the
+# checks can approach float overflow (1.8e308). The lower bounds stop denormal-sized values
+# (1e-300 kg) that would make H singular in floating point though positive on paper. The
+# ranges do not promise a well-conditioned H for every mix of extremes (a 1e6 kg platform
+# with a 1e-9 kg m² link): that is measured where it matters, as WeightError or
+# SingularityError at run time and as scaled tolerances in the checks.
+# quantity -> (low, high, low is exclusive, unit)
+_BOUNDS: dict[str, tuple[float, float, bool, str]] = {
+    "length": (1e-3, 100.0, False, "m"),
+    "position": (-100.0, 100.0, False, "m"),
+    "mass": (1e-3, 1e6, False, "kg"),
+    "inertia": (1e-9, 1e8, False, "kg m²"),
+    "armature": (0.0, 1e3, False, "kg m²"),
+    "damping": (0.0, 1e6, False, "N m s/rad"),
+    "torque": (0.0, 1e6, True, "N m"),
+    "angle": (-1e3, 1e3, False, "rad"),
+    "speed": (0.0, 1e3, True, "m/s"),
+    "yaw_rate": (0.0, 1e3, True, "rad/s"),
+    "accel": (0.0, 1e3, True, "m/s²"),
+    "yaw_accel": (0.0, 1e4, True, "rad/s²"),
+    "gravity": (0.0, 1e3, False, "m/s²"),  # the vector's magnitude
 }
-_PLATFORM_KEYS: dict[str, tuple[bool, str]] = {
-    "mass": (True, "positive"),
-    "inertia": (True, "positive"),
-    "mount": (True, "vec2"),
-    "radius": (False, "positive"),
-    "max_speed": (False, "positive"),
-    "max_yaw_rate": (False, "positive"),
-    "max_accel": (False, "positive"),
-    "max_yaw_accel": (False, "positive"),
+
+# key -> (required, rule, quantity); rule is one of "number", "vec2", "vec3", "range",
+# "name", "text", "table", "tables", "assumptions"; quantity is a key of _BOUNDS (or "").
+_TOP_KEYS: dict[str, tuple[bool, str, str]] = {
+    "name": (True, "name", ""),
+    "description": (False, "text", ""),
+    "gravity": (False, "vec3", "gravity"),
+    "platform": (True, "table", ""),
+    "arm": (True, "tables", ""),
+    "assumptions": (False, "assumptions", ""),
 }
-_LINK_KEYS: dict[str, tuple[bool, str]] = {
-    "length": (True, "positive"),
-    "mass": (True, "positive"),
-    "com": (True, "finite"),
-    "inertia": (True, "positive"),
-    "armature": (False, "nonnegative"),
-    "damping": (False, "nonnegative"),
-    "limits": (False, "range"),
-    "max_torque": (False, "positive"),
+_PLATFORM_KEYS: dict[str, tuple[bool, str, str]] = {
+    "mass": (True, "number", "mass"),
+    "inertia": (True, "number", "inertia"),
+    "mount": (True, "vec2", "position"),
+    "radius": (False, "number", "length"),
+    "max_speed": (False, "number", "speed"),
+    "max_yaw_rate": (False, "number", "yaw_rate"),
+    "max_accel": (False, "number", "accel"),
+    "max_yaw_accel": (False, "number", "yaw_accel"),
 }
-_RULES = {
-    "positive": "a finite number > 0",
-    "nonnegative": "a finite number >= 0",
-    "finite": "a finite number",
-    "vec2": "a list of 2 finite numbers",
-    "vec3": "a list of 3 finite numbers",
-    "range": "a list [lo, hi] of finite numbers with lo < hi",
-    "str": "a non-empty string",
-    "table": "a table",
-    "tables": f"an array of 1 to {MAX_LINKS} tables ([[arm]])",
-    "assumptions": "a table of 'dotted.key' = 'reason' strings",
+_LINK_KEYS: dict[str, tuple[bool, str, str]] = {
+    "length": (True, "number", "length"),
+    "mass": (True, "number", "mass"),
+    # Legal anywhere in the position range, not only in [0, length]: a counterweight puts the
+    # centre of mass behind the joint, a bent or loaded link beyond its end.
+    "com": (True, "number", "position"),
+    "inertia": (True, "number", "inertia"),
+    "armature": (False, "number", "armature"),
+    "damping": (False, "number", "damping"),
+    "limits": (False, "range", "angle"),
+    "max_torque": (False, "number", "torque"),
 }
 DEFAULT_GRAVITY = (0.0, 0.0, -9.81)
 DEFAULT_RADIUS = 0.3
@@ -164,8 +214,13 @@ class RobotSpec:
 
     @property
     def content_hash(self) -> str:
-        """SHA-256 of the model-defining content (comments, layout and limits do not count)."""
-        text = json.dumps(self.physical_dict(), sort_keys=True, separators=(",", ":"))
+        """SHA-256 of everything that reaches generated code: the model-defining numbers and the name.
+
+        Comments, layout, limits and assumptions do not count (they never reach the code); the
+        name does, as the banner's label, so two files that differ only in their name never
+        share generated code.
+        """
+        text = json.dumps({**self.physical_dict(), "name": self.name}, sort_keys=True, separators=(",", ":"))
         return hashlib.sha256(text.encode()).hexdigest()
 
     def to_dict(self) -> dict[str, Any]:
@@ -218,7 +273,7 @@ class RobotSpec:
         for link in d["arm"]:
             link["mass"] *= factor
             link["inertia"] *= factor
-        d["name"] = f"{self.name}-mass-x{factor:g}"
+        d["name"] = f"{self.name[: MAX_NAME_CHARS - 20]}-mass-x{factor:g}"  # within the name limit
         return robot_from_dict(d, source=f"{self.source} (masses x{factor:g})")
 
 
@@ -240,23 +295,34 @@ def shipped_robots() -> list[str]:
 
 
 def _resolve(robot: str | Path) -> Path:
+    if not isinstance(robot, (str, Path)):
+        raise RobotFileError(
+            f"a robot is a shipped robot's name, a robot file's path or a RobotSpec, got {_describe(robot)}"
+        )
     text = str(robot)
     if isinstance(robot, str) and "/" not in text and not text.endswith(".toml"):
         path = ROBOTS_DIR / f"{text}.toml"
-        if path.is_file():
+        if text in shipped_robots():
             return path
         raise RobotFileError(
-            f"no shipped robot named {text!r}; shipped robots are {shipped_robots()}, "
+            f"no shipped robot named {_describe(text, with_type=False)}; shipped robots are {shipped_robots()}, "
             "or pass the path of a robot file (*.toml)"
         )
     path = Path(robot)
-    if not path.is_file():
-        raise RobotFileError(f"robot file {str(path)!r} does not exist (or is not a file)")
+    try:
+        is_file = path.is_file()
+    except (OSError, ValueError) as exc:  # a name too long, an embedded NUL byte
+        raise RobotFileError(f"robot file {_describe(text, with_type=False)} cannot be opened: {exc}") from None
+    if not is_file:
+        raise RobotFileError(f"robot file {_describe(text, with_type=False)} does not exist (or is not a file)")
     return path
 
 
 def load_robot(robot: "str | Path | RobotSpec") -> RobotSpec:
     """Read and validate a robot file.
+
+    A file larger than :data:`MAX_FILE_BYTES` (1 MiB; a robot file is a few kilobytes) is
+    refused before it is parsed, and so is TOML nested too deeply for the parser.
 
     Args:
         robot: a shipped robot's name (``"paper"``), a path to a robot file, or a
@@ -269,15 +335,25 @@ def load_robot(robot: "str | Path | RobotSpec") -> RobotSpec:
         return robot
     path = _resolve(robot)
     try:
-        raw = path.read_bytes()
+        with path.open("rb") as f:
+            raw = f.read(MAX_FILE_BYTES + 1)  # never more: the size limit holds for pipes too
     except OSError as exc:
         raise RobotFileError(f"{path}: cannot be read: {exc}") from None
+    if len(raw) > MAX_FILE_BYTES:
+        raise RobotFileError(
+            f"{path}: larger than {MAX_FILE_BYTES} bytes (1 MiB); a robot file is a few kilobytes, "
+            "so this is not one (refused unparsed)"
+        )
     try:
         data = tomllib.loads(raw.decode("utf-8"))
     except UnicodeDecodeError as exc:
         raise RobotFileError(f"{path}: not UTF-8 text ({exc.reason} at byte {exc.start})") from None
     except tomllib.TOMLDecodeError as exc:
         raise RobotFileError(f"{path}: not valid TOML: {exc}") from None
+    except RecursionError:
+        raise RobotFileError(
+            f"{path}: arrays or inline tables nested too deeply to parse; a robot file nests at most three levels"
+        ) from None
     return robot_from_dict(data, source=str(path))
 
 
@@ -329,31 +405,61 @@ def robot_from_dict(data: Mapping[str, Any], source: str = "<dict>") -> RobotSpe
     return spec
 
 
+def _rule_text(rule: str, quantity: str) -> str:
+    """What a value under ``rule`` must be, in words, with its physical range."""
+    if rule == "name":
+        return f"a non-empty string of at most {MAX_NAME_CHARS} characters without control characters"
+    if rule == "text":
+        return f"a string of at most {MAX_DESCRIPTION_CHARS} characters without control characters"
+    if rule == "table":
+        return "a table"
+    if rule == "tables":
+        return f"an array of 1 to {MAX_LINKS} tables ([[arm]])"
+    if rule == "assumptions":
+        return "a table of 'dotted.key' = 'reason' strings"
+    lo, hi, open_lo, unit = _BOUNDS[quantity]
+    span = f"{'(' if open_lo else '['}{lo:g}, {hi:g}] {unit}"
+    if rule == "number":
+        return f"a finite number in {span}"
+    if rule == "vec2":
+        return f"a list of 2 finite numbers, each in {span}"
+    if rule == "vec3":
+        return f"a list of 3 finite numbers of magnitude at most {hi:g} {unit}"
+    return f"a list [lo, hi] of finite numbers in {span} with lo < hi"
+
+
 def _check_table(
-    table: Any, keys: Mapping[str, tuple[bool, str]], source: str, where: str
+    table: Any, keys: Mapping[str, tuple[bool, str, str]], source: str, where: str
 ) -> dict[str, Any]:
     if not isinstance(table, Mapping):
         raise RobotFileError(f"{source}: {where} must be a table, got {_describe(table)}")
     unknown = sorted(set(map(str, table)) - set(keys))
     if unknown:
+        listed = ", ".join(_describe(k, with_type=False) for k in unknown[:10]) + (", ..." if len(unknown) > 10 else "")
         raise RobotFileError(
-            f"{source}: {where} has unknown key {unknown[0]!r}; allowed keys are {sorted(keys)}"
+            f"{source}: {where} has unknown key{'s' if len(unknown) > 1 else ''} {listed}; allowed keys are {sorted(keys)}"
         )
     out: dict[str, Any] = {}
-    for key, (required, rule) in keys.items():
+    for key, (required, rule, quantity) in keys.items():
         if key not in table:
             if required:
-                raise RobotFileError(f"{source}: {where} is missing the required key {key!r} ({_RULES[rule]})")
+                raise RobotFileError(
+                    f"{source}: {where} is missing the required key {key!r} ({_rule_text(rule, quantity)})"
+                )
             continue
-        out[key] = _check_value(table[key], rule, source, where, key)
+        out[key] = _check_value(table[key], rule, quantity, source, where, key)
     return out
 
 
-def _describe(value: Any) -> str:
-    text = repr(value)
-    if len(text) > 60:
-        text = text[:57] + "..."
-    return f"{type(value).__name__} {text}"
+# Short, bounded reprs for messages: a 50 MB string or a list nested a thousand deep in a
+# robot table must not make the error itself slow or raise RecursionError.
+_REPR = reprlib.Repr()
+_REPR.maxlevel, _REPR.maxstring, _REPR.maxother, _REPR.maxlist, _REPR.maxdict = 3, 60, 60, 6, 4
+
+
+def _describe(value: Any, with_type: bool = True) -> str:
+    text = _REPR.repr(value)
+    return f"{type(value).__name__} {text}" if with_type else text
 
 
 def _number(value: Any) -> float | None:
@@ -366,12 +472,32 @@ def _number(value: Any) -> float | None:
     return x if math.isfinite(x) else None
 
 
-def _check_value(value: Any, rule: str, source: str, where: str, key: str) -> Any:
-    def fail() -> RobotFileError:
-        return RobotFileError(f"{source}: {where} key {key!r} must be {_RULES[rule]}, got {_describe(value)}")
+def _in_bounds(x: float, quantity: str) -> bool:
+    lo, hi, open_lo, _ = _BOUNDS[quantity]
+    return (x > lo if open_lo else x >= lo) and x <= hi
 
-    if rule == "str":
-        if not isinstance(value, str) or not value.strip():
+
+def _plain_text(value: Any, limit: int) -> bool:
+    """A string of at most ``limit`` characters with no control, format or unassigned code points."""
+    return (
+        isinstance(value, str)
+        and len(value) <= limit
+        and not any(unicodedata.category(c)[0] == "C" for c in value)
+    )
+
+
+def _check_value(value: Any, rule: str, quantity: str, source: str, where: str, key: str) -> Any:
+    def fail() -> RobotFileError:
+        return RobotFileError(
+            f"{source}: {where} key {key!r} must be {_rule_text(rule, quantity)}, got {_describe(value)}"
+        )
+
+    if rule == "name":
+        if not _plain_text(value, MAX_NAME_CHARS) or not value.strip():
+            raise fail()
+        return value
+    if rule == "text":
+        if not _plain_text(value, MAX_DESCRIPTION_CHARS):
             raise fail()
         return value
     if rule == "table":
@@ -388,9 +514,9 @@ def _check_value(value: Any, rule: str, source: str, where: str, key: str) -> An
         ):
             raise fail()
         return dict(value)
-    if rule in ("positive", "nonnegative", "finite"):
+    if rule == "number":
         x = _number(value)
-        if x is None or (rule == "positive" and not x > 0) or (rule == "nonnegative" and not x >= 0):
+        if x is None or not _in_bounds(x, quantity):
             raise fail()
         return x
     size = {"vec2": 2, "vec3": 3, "range": 2}[rule]
@@ -399,14 +525,22 @@ def _check_value(value: Any, rule: str, source: str, where: str, key: str) -> An
     xs = [_number(v) for v in value]
     if any(x is None for x in xs):
         raise fail()
-    if rule == "range" and not xs[0] < xs[1]:  # type: ignore[operator]
+    vec = [float(x) for x in xs]  # type: ignore[arg-type]
+    if rule == "vec3":
+        if not math.hypot(*vec) <= _BOUNDS[quantity][1]:
+            raise fail()
+    elif not all(_in_bounds(x, quantity) for x in vec) or (rule == "range" and not vec[0] < vec[1]):
         raise fail()
-    return [float(x) for x in xs]  # type: ignore[arg-type]
+    return vec
 
 
 def _check_assumptions(spec: RobotSpec, source: str) -> None:
-    """Every key named in [assumptions] must be a field that the file really sets."""
+    """Every key named in [assumptions] must be a field that the file really sets.
+
+    All stale keys are named at once (removing a link leaves several behind).
+    """
     d = spec.to_dict()
+    bad = []
     for dotted in spec.assumptions:
         node: Any = d
         for part in dotted.split("."):
@@ -415,7 +549,12 @@ def _check_assumptions(spec: RobotSpec, source: str) -> None:
             elif isinstance(node, Mapping) and part in node:
                 node = node[part]
             else:
-                raise RobotFileError(
-                    f"{source}: [assumptions] key {dotted!r} names no field of this robot file; "
-                    "use dotted keys such as 'platform.inertia' or 'arm.2.mass' (links counted from 1)"
-                )
+                bad.append(dotted)
+                break
+    if bad:
+        listed = ", ".join(_describe(k, with_type=False) for k in bad)
+        raise RobotFileError(
+            f"{source}: [assumptions] key{'s' if len(bad) > 1 else ''} {listed} name{'' if len(bad) > 1 else 's'} "
+            "no field of this robot file; use dotted keys such as 'platform.inertia' or 'arm.2.mass' "
+            "(links counted from 1)"
+        )

@@ -11,6 +11,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 
 from symbolic import MAX_LINKS, RobotFileError, load_robot, robot_from_dict, shipped_robots
+from symbolic.robot import MAX_FILE_BYTES
 from symbolic.errors import CombinedControlError
 
 PAPER = load_robot("paper")
@@ -67,21 +68,49 @@ def test_content_hash_ignores_comments_but_not_physics(tmp_path):
     [
         (lambda d: d.pop("name"), ["top level", "'name'", "required"]),
         (lambda d: d.update(colour="red"), ["unknown key 'colour'", "allowed keys"]),
-        (lambda d: d["platform"].update(mass=0.0), ["[platform]", "'mass'", "> 0"]),
-        (lambda d: d["platform"].update(mass=-3.0), ["[platform]", "'mass'", "> 0"]),
+        (lambda d: d["platform"].update(mass=0.0), ["[platform]", "'mass'", "[0.001, 1e+06] kg"]),
+        (lambda d: d["platform"].update(mass=-3.0), ["[platform]", "'mass'", "[0.001, 1e+06] kg"]),
         (lambda d: d["platform"].update(inertia=float("nan")), ["'inertia'", "finite"]),
         (lambda d: d["platform"].update(mount=[0.1]), ["'mount'", "2 finite numbers"]),
         (lambda d: d["platform"].pop("mount"), ["'mount'", "required"]),
-        (lambda d: d["arm"][1].update(inertia=0.0), ["[[arm]] #2", "'inertia'", "> 0"]),
+        (lambda d: d["arm"][1].update(inertia=0.0), ["[[arm]] #2", "'inertia'", "[1e-09, 1e+08] kg m²"]),
         (lambda d: d["arm"][2].update(length="long"), ["[[arm]] #3", "'length'", "str"]),
         (lambda d: d["arm"][0].update(mass=True), ["[[arm]] #1", "'mass'", "bool"]),
-        (lambda d: d["arm"][0].update(armature=-1.0), ["'armature'", ">= 0"]),
+        (lambda d: d["arm"][0].update(armature=-1.0), ["'armature'", "[0, 1000] kg m²"]),
         (lambda d: d["arm"][0].update(limits=[1.0, -1.0]), ["'limits'", "lo < hi"]),
         (lambda d: d["arm"][0].update(stiffness=3.0), ["[[arm]] #1", "unknown key 'stiffness'"]),
         (lambda d: d.update(arm=[]), ["0 links", f"1 to {MAX_LINKS}"]),
         (lambda d: d.update(arm=[d["arm"][0]] * (MAX_LINKS + 1)), [f"{MAX_LINKS + 1} links"]),
         (lambda d: d.update(gravity=[0.0, float("inf"), -9.81]), ["'gravity'", "3 finite numbers"]),
         (lambda d: d.update(assumptions={"arm.9.mass": "why"}), ["[assumptions]", "'arm.9.mass'"]),
+        # Issue 7: numbers that parse but overflow H (inf in H, then OverflowError in verify).
+        (lambda d: d["arm"][0].update(length=1e300), ["[[arm]] #1", "'length'", "[0.001, 100] m", "1e+300"]),
+        (lambda d: d["arm"][3].update(mass=1e300), ["[[arm]] #4", "'mass'", "[0.001, 1e+06] kg"]),
+        (lambda d: d["arm"][2].update(inertia=1e300), ["[[arm]] #3", "'inertia'", "[1e-09, 1e+08]"]),
+        (lambda d: d["arm"][0].update(com=1e300), ["[[arm]] #1", "'com'", "[-100, 100] m"]),
+        (lambda d: d["arm"][0].update(com=-101.0), ["[[arm]] #1", "'com'", "[-100, 100] m"]),
+        (lambda d: d["platform"].update(mass=1e300), ["[platform]", "'mass'", "1e+06"]),
+        (lambda d: d["platform"].update(inertia=1e300), ["[platform]", "'inertia'", "1e+08"]),
+        (lambda d: d["platform"].update(mount=[1e300, 0.0]), ["'mount'", "each in [-100, 100] m"]),
+        (lambda d: d["platform"].update(radius=1e300), ["'radius'", "[0.001, 100] m"]),
+        (lambda d: d["platform"].update(max_speed=1e300), ["'max_speed'", "(0, 1000] m/s"]),
+        (lambda d: d["arm"][0].update(max_torque=1e300), ["'max_torque'", "(0, 1e+06] N m"]),
+        (lambda d: d["arm"][0].update(damping=1e300), ["'damping'", "[0, 1e+06]"]),
+        (lambda d: d["arm"][0].update(limits=[-1e300, 1.0]), ["'limits'", "[-1000, 1000] rad"]),
+        (lambda d: d.update(gravity=[0.0, 0.0, -1e300]), ["'gravity'", "magnitude at most 1000 m/s²"]),
+        (lambda d: d.update(gravity=[800.0, 0.0, -800.0]), ["'gravity'", "magnitude at most 1000"]),
+        (lambda d: d.update(gravity=[1e308, 1e308, 0.0]), ["'gravity'", "magnitude at most 1000"]),
+        # Denormal-small values: positive on paper, singular H in floating point.
+        (lambda d: d["arm"][3].update(inertia=1e-300), ["[[arm]] #4", "'inertia'", "[1e-09"]),
+        (lambda d: d["arm"][3].update(mass=5e-324), ["[[arm]] #4", "'mass'", "[0.001"]),
+        (lambda d: d["arm"][1].update(length=1e-300), ["[[arm]] #2", "'length'", "[0.001"]),
+        (lambda d: d.update(name="x" * 101), ["'name'", "at most 100 characters"]),
+        (lambda d: d.update(name="evil\n#include"), ["'name'", "without control characters"]),
+        (lambda d: d.update(name="a\u202eb"), ["'name'", "control characters"]),  # bidi override
+        (lambda d: d.update(name="   "), ["'name'", "non-empty"]),
+        (lambda d: d.update(description="d" * 1001), ["'description'", "at most 1000"]),
+        (lambda d: d.update(description="*/\x00"), ["'description'", "control characters"]),
+        (lambda d: d.update(colour="red", size=2), ["unknown keys 'colour', 'size'"]),
     ],
 )
 def test_bad_robot_files_name_the_table_key_and_rule(mutate, words):
@@ -108,6 +137,120 @@ def test_files_that_are_not_toml_or_not_there_name_the_file(tmp_path):
         load_robot(tmp_path / "absent.toml")
     with pytest.raises(RobotFileError, match="no shipped robot named 'nosuch'.*paper"):
         load_robot("nosuch")
+
+
+def test_a_centre_of_mass_outside_the_link_is_legal_a_counterweight_or_a_loaded_tip():
+    d = paper_dict()
+    d["arm"][0]["com"] = -0.1  # counterweight behind joint 1
+    d["arm"][3]["com"] = 0.4  # beyond the 0.25 m link's end
+    spec = robot_from_dict(d)
+    assert (spec.arm[0].com, spec.arm[3].com) == (-0.1, 0.4)
+
+
+def test_every_physical_range_admits_its_bounds_and_the_papers_robot(tmp_path):
+    # The extremes of every range load (bounds inclusive): no real robot is refused.
+    top = {"length": 100.0, "mass": 1e6, "com": -100.0, "inertia": 1e8, "armature": 1e3, "damping": 1e6,
+           "limits": [-1e3, 1e3], "max_torque": 1e6}
+    bottom = {"length": 1e-3, "mass": 1e-3, "com": 100.0, "inertia": 1e-9, "armature": 0.0, "damping": 0.0}
+    d = {"name": "n" * 100, "description": "d" * 1000, "gravity": [0.0, 600.0, -800.0],
+         "platform": {"mass": 1e6, "inertia": 1e8, "mount": [100.0, -100.0], "radius": 100.0, "max_speed": 1e3,
+                      "max_yaw_rate": 1e3, "max_accel": 1e3, "max_yaw_accel": 1e4},
+         "arm": [top, bottom] * 4}
+    spec = robot_from_dict(d)
+    assert spec.nt == MAX_LINKS
+    path = tmp_path / "extremes.toml"
+    path.write_text(spec.to_toml())
+    assert load_robot(path) == spec
+
+
+def test_every_stale_assumption_is_named_in_one_error():
+    # Removing the paper robot's last link leaves four [assumptions] keys behind: name them all.
+    d = paper_dict()
+    d["arm"].pop()
+    with pytest.raises(RobotFileError) as info:
+        robot_from_dict(d, source="three.toml")
+    message = str(info.value)
+    for key in ("length", "mass", "com", "inertia"):
+        assert f"'arm.4.{key}'" in message, message
+    assert "name no field" in message
+
+
+def test_a_file_above_the_size_limit_is_refused_before_it_is_parsed(tmp_path, monkeypatch):
+    import symbolic.robot as robot_module
+
+    path = tmp_path / "huge.toml"
+    path.write_bytes(b'name = "' + b"a" * MAX_FILE_BYTES + b'"\n')
+    monkeypatch.setattr(robot_module.tomllib, "loads", lambda *_: pytest.fail("parsed a file above the limit"))
+    with pytest.raises(RobotFileError, match=r"huge.toml: larger than 1048576 bytes \(1 MiB\)"):
+        load_robot(path)
+    # At the limit it is parsed (and fails on its content, not its size).
+    monkeypatch.undo()
+    path.write_bytes(b'name = "' + b"a" * (MAX_FILE_BYTES - 10) + b'"\n')
+    with pytest.raises(RobotFileError, match="'name' must be a non-empty string of at most 100"):
+        load_robot(path)
+
+
+@pytest.mark.parametrize(
+    "text",
+    [
+        'name = "x"\nmass = ' + "[" * 5000 + "]" * 5000 + "\n",
+        'name = "x"\nmass = ' + "{a = " * 5000 + "1" + "}" * 5000 + "\n",
+    ],
+    ids=["arrays", "inline-tables"],
+)
+def test_deeply_nested_toml_is_a_robot_file_error_not_a_recursion_error(tmp_path, text):
+    path = tmp_path / "deep.toml"
+    path.write_text(text)
+    with pytest.raises(RobotFileError, match="deep.toml: arrays or inline tables nested too deeply"):
+        load_robot(path)
+
+
+def test_deep_values_and_dotted_tables_give_short_messages_not_recursion_errors(tmp_path):
+    deep: list = []
+    node = deep
+    for _ in range(100_000):
+        node.append([])
+        node = node[0]
+    d = paper_dict()
+    d["arm"][0]["mass"] = deep
+    with pytest.raises(RobotFileError, match=r"'mass' must be a finite number") as info:
+        robot_from_dict(d)
+    assert len(str(info.value)) < 300
+    path = tmp_path / "dotted.toml"
+    text = PAPER.to_toml().replace("[platform]\nmass = 150.0\n", "[platform]\n")
+    path.write_text(text + "[platform.mass." + ".".join(["a"] * 3000) + "]\n")
+    with pytest.raises(RobotFileError, match=r"\[platform\] key 'mass' must be a finite number"):
+        load_robot(path)
+
+
+def test_huge_numbers_and_hostile_names_in_toml_text_are_refused(tmp_path):
+    path = tmp_path / "r.toml"
+    text = PAPER.to_toml()
+    for old, new, words in [
+        ("length = 0.25", "length = 1e300", "'length' must be a finite number in [0.001, 100] m"),
+        ("com = 0.125", "com = 1e300", "'com' must be a finite number in [-100, 100] m"),
+        ("mass = 0.9", "mass = 99999999999999999999", "'mass' must be a finite number in [0.001, 1e+06] kg"),
+        ('name = "paper"', 'name = "*\\\\\\n/ system(\\"id\\"); /*"', "'name' must be a non-empty string"),
+    ]:
+        path.write_text(text.replace(old, new, 1))
+        with pytest.raises(RobotFileError) as info:
+            load_robot(path)
+        assert words in str(info.value), str(info.value)
+
+
+@pytest.mark.parametrize("robot", [5, None, b"paper", "x" * 5000 + ".toml", "a\0b.toml", "\0"])
+def test_what_is_not_a_robot_name_or_path_is_a_robot_file_error(robot):
+    with pytest.raises(RobotFileError):
+        load_robot(robot)
+
+
+def test_scaling_masses_of_a_long_named_robot_keeps_the_name_within_the_limit():
+    d = paper_dict()
+    d["name"] = "n" * 100
+    scaled = robot_from_dict(d).with_scaled_masses(1.23456789)
+    assert len(scaled.name) <= 100 and scaled.name.endswith("-mass-x1.23457")
+    with pytest.raises(RobotFileError, match="mass"):
+        PAPER.with_scaled_masses(1e300)
 
 
 def test_any_number_of_links_from_one_to_eight_loads():
