@@ -1,54 +1,96 @@
-"""Where generated code lives, how it is written, and how it is compiled.
+"""Where generated code comes from, how it is compiled, and how it is fetched back verified.
 
-* Shipped robots: their generated code is committed in ``numeric/generated/<name>/``.
-* Any other robot file: generated on first use into the cache,
-  ``$COMBINED_CONTROL_CACHE`` or ``~/.cache/combined-control``, in a folder keyed by the robot
-  file's content hash.
-* Shared libraries are never committed: they are compiled into the cache, keyed by the hash
-  of the C source itself, so an edited source can never meet a stale library.
+* Shipped robots: their generated code is committed in ``numeric/generated/<name>/`` (inside
+  the package, never written by the toolkit at run time) and golden-tested.
+* Any other robot file: generated on first use into the private cache (:mod:`numeric.cache`),
+  in an entry keyed by :func:`cache_key`, which covers everything that goes into the code.
+* Shared libraries are never committed: they are compiled into the cache, in an entry keyed by
+  the SHA-256 of the C source, the compiler's identity and its flags, with the SHA-256 of the
+  library recorded at build time and checked before every ``dlopen``.
+
+``combined-control derive`` writes into the cache, or into ``--out`` when given; never into the
+installed package.
 """
 
 from __future__ import annotations
 
+import functools
 import hashlib
+import json
 import os
 import shutil
 import subprocess
 import tempfile
 from dataclasses import dataclass
+from importlib import metadata
 from pathlib import Path
+from typing import Any, Sequence
 
 from symbolic.codegen import model_c_source, model_numpy_source, read_banner_hash
-from symbolic.errors import CompilerError, GeneratedCodeMismatchError
+from symbolic.errors import CacheEntryError, CompilerError, GeneratedCodeMismatchError
 from symbolic.model import derive
 from symbolic.robot import ROBOTS_DIR, RobotSpec
 
+from . import cache
+from .cache import cache_root
+
 __all__ = [
     "C_FILE",
+    "CFLAGS",
     "Compilation",
     "GENERATED_DIR",
     "PY_FILE",
-    "CFLAGS",
+    "SO_FILE",
+    "cache_key",
     "cache_root",
+    "check_layout",
     "compile_shared",
     "find_compiler",
     "generate",
-    "generated_dir_for",
-    "shared_library",
+    "generated_source",
+    "is_shipped",
+    "library_bytes",
+    "load_library",
 ]
 
 GENERATED_DIR = Path(__file__).resolve().parent / "generated"
 C_FILE = "model.c"
 PY_FILE = "model_numpy.py"
+SO_FILE = "model.so"
 # -O3 without -ffast-math: the generated code must give the same doubles as the model it is
 # cross-validated against, and fast-math would let the compiler reassociate sums.
 CFLAGS = ("-O3", "-shared", "-fPIC", "-std=c99")
+#: The modules whose text decides what the generators write: part of every cache key.
+_GENERATOR_MODULES = ("backend", "chain", "lagrangian", "model", "codegen", "robot")
 
 
-def cache_root() -> Path:
-    """The cache folder (``$COMBINED_CONTROL_CACHE``, else ``~/.cache/combined-control``)."""
-    env = os.environ.get("COMBINED_CONTROL_CACHE")
-    return Path(env) if env else Path.home() / ".cache" / "combined-control"
+def _version(dist: str) -> str:
+    try:
+        return metadata.version(dist)
+    except metadata.PackageNotFoundError:  # pragma: no cover - running from a bare checkout
+        return "unknown"
+
+
+@functools.lru_cache(maxsize=1)
+def generator_fingerprint() -> str:
+    """SHA-256 of what writes the code: the generators' sources and the versions of CasADi, SymPy and the toolkit."""
+    import casadi
+    import sympy
+
+    import symbolic
+
+    h = hashlib.sha256()
+    h.update(json.dumps([_version("combined-control"), casadi.__version__, sympy.__version__]).encode())
+    folder = Path(symbolic.__file__).resolve().parent
+    for name in _GENERATOR_MODULES:
+        h.update(name.encode() + b"\0" + (folder / f"{name}.py").read_bytes())
+    return h.hexdigest()
+
+
+def cache_key(kind: str, *parts: str) -> str:
+    """The key of a cache entry: SHA-256 of its kind, the generator's fingerprint and ``parts``."""
+    text = json.dumps([kind, generator_fingerprint(), *parts], separators=(",", ":"))
+    return f"{kind}-{hashlib.sha256(text.encode()).hexdigest()[:40]}"
 
 
 def is_shipped(spec: RobotSpec) -> bool:
@@ -62,19 +104,20 @@ def is_shipped(spec: RobotSpec) -> bool:
         return False
 
 
-def generated_dir_for(spec: RobotSpec) -> Path:
-    """Where the generated code of ``spec`` is (or will be) found."""
-    if is_shipped(spec):
-        return GENERATED_DIR / Path(spec.source).stem
-    return cache_root() / "models" / f"{spec.content_hash[:16]}"
-
-
-def _atomic_write(path: Path, text: str) -> None:
+def _write_user_file(path: Path, text: str) -> None:
+    """Write ``text`` to ``path`` atomically (temp + rename), with the user's usual permissions."""
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
-    with os.fdopen(fd, "w", encoding="utf-8") as f:
-        f.write(text)
-    os.replace(tmp, path)
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8") as f:
+            f.write(text)
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
 
 
 @dataclass(frozen=True)
@@ -86,47 +129,67 @@ class Generated:
 
 
 def generate(spec: RobotSpec, out: Path, *, c: bool = True, numpy: bool = True, cache: bool = True) -> Generated:
-    """Derive ``spec`` and write its generated C and/or NumPy code into ``out``.
+    """Derive ``spec`` and write its generated C and/or NumPy code into the folder ``out``.
 
     ``cache=False`` derives from nothing instead of reusing an earlier derivation.
     """
     c_path, py_path = out / C_FILE, out / PY_FILE
     if c:
-        _atomic_write(c_path, model_c_source(derive(spec, "casadi", cache=cache)))
+        _write_user_file(c_path, model_c_source(derive(spec, "casadi", cache=cache)))
     if numpy:
-        _atomic_write(py_path, model_numpy_source(derive(spec, "sympy", cache=cache)))
+        _write_user_file(py_path, model_numpy_source(derive(spec, "sympy", cache=cache)))
     return Generated(c_path, py_path)
 
 
-def check_banner(path: Path, spec: RobotSpec) -> None:
-    """Raise :class:`GeneratedCodeMismatchError` unless ``path`` was generated from ``spec``."""
-    text = path.read_text(encoding="utf-8")
+def check_banner(text: str, where: str, spec: RobotSpec) -> None:
+    """Raise :class:`GeneratedCodeMismatchError` unless ``text`` was generated from ``spec``."""
     found = read_banner_hash(text)
     if found != spec.content_hash:
         what = "has no combined-control banner" if found is None else f"was generated from a robot with content hash {found[:16]}…"
         raise GeneratedCodeMismatchError(
-            f"{path} {what}, but robot file {spec.source} has content hash {spec.content_hash[:16]}…; "
-            f"regenerate it with `combined-control derive --robot {spec.source} --out {path.parent}`"
+            f"{where} {what}, but robot file {spec.source} has content hash {spec.content_hash[:16]}…; "
+            f"regenerate it with `combined-control derive --robot {spec.source} --out DIR`"
         )
 
 
-def ensure_generated(spec: RobotSpec, which: str) -> Path:
-    """The checked path of the generated ``which`` ("c" or "numpy") file, generating it if absent.
+def _source_kind(which: str) -> tuple[str, str]:
+    if which not in ("c", "numpy"):
+        raise ValueError(f"which must be 'c' or 'numpy', got {which!r}")
+    return (C_FILE, "c-source") if which == "c" else (PY_FILE, "numpy-module")
 
-    Committed code of a shipped robot is never regenerated behind the user's back: a
-    mismatch is an error.
+
+def _fresh_source(spec: RobotSpec, which: str) -> str:
+    model = derive(spec, "casadi" if which == "c" else "sympy")
+    return model_c_source(model) if which == "c" else model_numpy_source(model)
+
+
+def generated_source(spec: RobotSpec, which: str) -> tuple[str, str]:
+    """The checked text of the generated ``which`` ("c" or "numpy") file and where it came from.
+
+    A shipped robot's committed code is never regenerated behind the user's back: a missing file
+    or a banner mismatch is an error. Any other robot's code comes from its verified cache entry,
+    generated (and published) on first use.
     """
-    folder = generated_dir_for(spec)
-    path = folder / (C_FILE if which == "c" else PY_FILE)
-    if not path.exists():
-        if is_shipped(spec):
+    name, kind = _source_kind(which)
+    if is_shipped(spec):
+        path = GENERATED_DIR / Path(spec.source).stem / name
+        try:
+            text = path.read_text(encoding="utf-8")
+        except FileNotFoundError:
             raise GeneratedCodeMismatchError(
                 f"{path} is missing for shipped robot {spec.name!r}; regenerate with "
-                f"`combined-control derive --robot {spec.name} --out {folder}`"
-            )
-        generate(spec, folder, c=which == "c", numpy=which == "numpy")
-    check_banner(path, spec)
-    return path
+                f"`combined-control derive --robot {spec.source} --out {path.parent}`"
+            ) from None
+        check_banner(text, str(path), spec)
+        return text, str(path)
+    key = cache_key(kind, spec.content_hash)
+    meta = {"kind": kind, "n": spec.n, "m": spec.m}
+    entry = cache.lookup(key, meta)
+    if entry is None:
+        entry = cache.publish(key, {name: _fresh_source(spec, which).encode()}, meta)
+    text = cache.read_verified(entry, name).decode("utf-8")
+    check_banner(text, str(entry.file(name)), spec)
+    return text, str(entry.file(name))
 
 
 def find_compiler() -> str | None:
@@ -136,6 +199,25 @@ def find_compiler() -> str | None:
         if path:
             return path
     return None
+
+
+@functools.lru_cache(maxsize=4)
+def _compiler_identity(cc: str) -> str:
+    """The compiler's path and the first line of ``--version``: part of a library's cache key."""
+    try:
+        out = subprocess.run([cc, "--version"], capture_output=True, timeout=30, check=False).stdout
+    except (OSError, subprocess.TimeoutExpired) as exc:
+        raise CompilerError(f"`{cc} --version` failed: {exc}") from None
+    return f"{os.path.realpath(cc)} {out.decode(errors='replace').splitlines()[0] if out else ''}"
+
+
+def _compiler() -> str:
+    cc = find_compiler()
+    if cc is None:
+        raise CompilerError(
+            "no C compiler found ($CC, cc, gcc, clang); install gcc, or use load_model(..., backend='numpy')"
+        )
+    return cc
 
 
 @dataclass
@@ -165,11 +247,7 @@ def compile_shared(c_file: Path, so_file: Path) -> Compilation:
     Not waited for so that derivation can overlap the compiler (see
     :func:`numeric.derive_all.derive_all`); call :meth:`Compilation.wait` on the result.
     """
-    cc = find_compiler()
-    if cc is None:
-        raise CompilerError(
-            "no C compiler found ($CC, cc, gcc, clang); install gcc, or use load_model(..., backend='numpy')"
-        )
+    cc = _compiler()
     so_file.parent.mkdir(parents=True, exist_ok=True)
     tmp = so_file.with_name(f".{so_file.name}.{os.getpid()}.tmp")
     cmd = [cc, *CFLAGS, "-o", str(tmp), str(c_file), "-lm"]
@@ -177,15 +255,73 @@ def compile_shared(c_file: Path, so_file: Path) -> Compilation:
     return Compilation(process, tmp, so_file, cmd)
 
 
-def library_path(c_file: Path) -> Path:
-    """Where the compiled library of ``c_file`` lives in the cache (keyed by source and flags)."""
-    digest = hashlib.sha256(c_file.read_bytes() + " ".join(CFLAGS).encode()).hexdigest()
-    return cache_root() / "lib" / f"{digest[:32]}.so"
+def library_key(c_text: str) -> str:
+    """The cache key of the library compiled from ``c_text`` with this compiler and :data:`CFLAGS`."""
+    c_digest = hashlib.sha256(c_text.encode()).hexdigest()
+    return cache_key("library", c_digest, _compiler_identity(_compiler()), " ".join(CFLAGS))
 
 
-def shared_library(c_file: Path) -> Path:
-    """The compiled library of ``c_file`` in the cache, compiling it once."""
-    so_file = library_path(c_file)
-    if not so_file.exists():
-        compile_shared(c_file, so_file).wait()
-    return so_file
+def library_bytes(c_text: str, layout: Sequence[int]) -> bytes:
+    """The verified bytes of the shared library compiled from ``c_text``, compiling it once.
+
+    ``layout`` is what the library's ``cc_layout()`` must return; it is recorded in the entry's
+    manifest, and the caller checks it again through the loaded library before any call.
+    """
+    key = library_key(c_text)
+    meta: dict[str, Any] = {"kind": "library", "layout": [int(v) for v in layout]}
+    entry = cache.lookup(key, meta)
+    if entry is None:
+        folder = cache.private_tempdir("compile")
+        try:
+            c_file = folder / C_FILE
+            c_file.write_text(c_text, encoding="utf-8")
+            compile_shared(c_file, folder / SO_FILE).wait()
+            data = (folder / SO_FILE).read_bytes()
+        finally:
+            shutil.rmtree(folder, ignore_errors=True)
+        entry = cache.publish(key, {SO_FILE: data}, meta)
+    return cache.read_verified(entry, SO_FILE)
+
+
+def load_library(c_text: str, expected: Sequence[int], where: str, label: str) -> Any:
+    """The loaded library compiled from ``c_text``: digest checked before ``dlopen``, shape after.
+
+    A cached library whose ``cc_layout()`` is not ``expected`` (a library of another robot, with
+    a manifest made to match) is discarded with a :class:`numeric.cache.CacheEntryWarning` and
+    compiled afresh, once; a fresh library of the wrong shape is a :class:`CacheEntryError`.
+    """
+    for attempt in (1, 2):
+        lib = cache.load_library(library_bytes(c_text, expected), label)
+        try:
+            check_layout(lib, expected, f"the library compiled from {where}")
+            return lib
+        except CacheEntryError as exc:
+            if attempt == 2:
+                raise
+            cache.discard(library_key(c_text), exc)
+    raise AssertionError("unreachable")  # pragma: no cover
+
+
+def check_layout(lib: Any, expected: Sequence[int], label: str) -> None:
+    """Raise :class:`CacheEntryError` unless the loaded library's ``cc_layout()`` is ``expected``.
+
+    Called before any entry point of ``lib`` is: buffers are sized from the model, so a library
+    of another shape (another robot, an older generator) must never be called with them.
+    """
+    import ctypes
+
+    try:
+        fn = lib.cc_layout
+    except AttributeError:
+        raise CacheEntryError(f"{label} exports no cc_layout(): it was not written by this generator") from None
+    fn.restype = ctypes.POINTER(ctypes.c_longlong)
+    fn.argtypes = ()
+    values = fn()
+    head = [int(values[i]) for i in range(4)]
+    if head[0] != expected[0] or head[3] != expected[3]:
+        raise CacheEntryError(f"{label} has layout header {head}, expected {list(expected[:4])}")
+    found = [int(values[i]) for i in range(len(expected))]
+    if found != list(expected):
+        raise CacheEntryError(
+            f"{label} has the shape (n, m, buffer sizes) {found[1:]}, but this model needs {list(expected[1:])}"
+        )

@@ -19,9 +19,10 @@ state q̇_c ← (q̇_c or q̇) + T q̈_c (see :mod:`numeric.controllers` for the
 echo. W⁻¹Jᵀ comes from a symbolic LDLᵀ factorisation (no square roots, no pivoting: W is
 symmetric positive definite for the generated weights, and H_t for the selection weight).
 
-The C file is written to the cache (``<cache>/controllers/``) under a name keyed by the robot
-file's content hash, the weight, CasADi's version and this module's own source, so an edited
-generator can never meet a stale file; :func:`numeric.build.shared_library` compiles it once.
+The C file is written to the private cache (:mod:`numeric.cache`) in an entry keyed by the
+robot's content hash, the weight, the generator's fingerprint and this module's own source, so an
+edited generator can never meet a stale file; :func:`numeric.build.library_bytes` compiles it
+once, and every load checks the library's digest and ``cc_layout()``.
 """
 
 from __future__ import annotations
@@ -36,23 +37,33 @@ import casadi as ca
 import numpy as np
 from numpy.typing import NDArray
 
-from symbolic.codegen import FunctionSpec, banner_lines, c_source
+from symbolic.codegen import FunctionSpec, banner_lines, c_source, layout, safe_label
 from symbolic.errors import SingularityError, StateError, WeightError
 from symbolic.model import derive
 from symbolic.robot import RobotSpec
 
-from . import build
+from . import build, cache
 from .control_laws import Gains, Reference, check_reference
 from .model import NumericModel
 from .projectors import MAX_CONDITION
 from .state import as_state as _vector
 
-__all__ = ["GENERATED_WEIGHTS", "GeneratedCombinedLaw", "GeneratedStep", "combined_law_functions", "generated_combined_law"]
+__all__ = [
+    "GENERATED_WEIGHTS",
+    "GeneratedCombinedLaw",
+    "GeneratedStep",
+    "combined_law_functions",
+    "combined_law_library",
+    "combined_law_source",
+    "generated_combined_law",
+    "law_layout",
+]
 
 Array = NDArray[np.float64]
 GENERATED_WEIGHTS = ("identity", "inertia", "scaled", "selection")
 _CASADI_VERSION: str = getattr(ca, "__version__", "unknown")
 _F64 = np.dtype(np.float64)
+_LAW_FILE = "law.c"
 
 
 def _ldl_solve(A: ca.SX, B: ca.SX) -> ca.SX:
@@ -164,18 +175,43 @@ def combined_law_functions(spec: RobotSpec, weight: str) -> list[tuple[ca.Functi
     return [(step, step_spec), (projection, proj_spec)]
 
 
-def _source_path(spec: RobotSpec, weight: str) -> Path:
-    generator = hashlib.sha256(Path(__file__).read_bytes() + _CASADI_VERSION.encode()).hexdigest()[:12]
-    return build.cache_root() / "controllers" / f"{spec.content_hash[:16]}-{weight}-{generator}.c"
+def law_layout(n: int, m: int) -> list[int]:
+    """What the generated law's ``cc_layout()`` must return for an (n, m) robot: ``step``, then ``projection``."""
+    step_in = 3 * n + 3 * m + 2 * n + 2 * m * m + n * n + 4
+    step_out = 3 * n + 2 * m + 1
+    return layout((n, m), [(step_in, step_out), (2 * n + 1, n * m + 2 * n * n)])
 
 
-def combined_law_library(spec: RobotSpec, weight: str) -> Path:
-    """The compiled shared library of the generated combined law (generated and compiled once)."""
-    c_file = _source_path(spec, weight)
-    if not c_file.exists():
-        banner = banner_lines(spec.name, spec.content_hash, f"CasADi {_CASADI_VERSION} (combined law, {weight} weight)")
-        build._atomic_write(c_file, c_source(combined_law_functions(spec, weight), banner))
-    return build.shared_library(c_file)
+def combined_law_source(spec: RobotSpec, weight: str) -> tuple[str, str]:
+    """The verified C source of the combined law for one robot and weight, and where it is cached.
+
+    Keyed by the robot's content hash, the weight, the generator's fingerprint and this
+    module's own source, so an edited generator can never meet a stale file.
+    """
+    if weight not in GENERATED_WEIGHTS:
+        raise WeightError(f"no generated law for weight {weight!r}; generated weights: {', '.join(GENERATED_WEIGHTS)}")
+    own = hashlib.sha256(Path(__file__).read_bytes()).hexdigest()
+    key = build.cache_key("law-source", spec.content_hash, weight, own)
+    meta = {"kind": "law-source", "n": spec.n, "m": spec.m, "weight": weight}
+    entry = cache.lookup(key, meta)
+    if entry is None:
+        banner = banner_lines(spec.name, spec.content_hash, f"CasADi {safe_label(_CASADI_VERSION)} (combined law, {weight} weight)")
+        text = c_source(combined_law_functions(spec, weight), banner, (spec.n, spec.m))
+        entry = cache.publish(key, {_LAW_FILE: text.encode()}, meta)
+    text = cache.read_verified(entry, _LAW_FILE).decode("utf-8")
+    build.check_banner(text, str(entry.file(_LAW_FILE)), spec)
+    return text, str(entry.file(_LAW_FILE))
+
+
+def combined_law_library(spec: RobotSpec, weight: str) -> ctypes.CDLL:
+    """The loaded shared library of the generated combined law, its digest and shape checked.
+
+    Generated and compiled once into the cache; every load verifies the library's SHA-256
+    against the one recorded when it was built, and its ``cc_layout()`` against the robot.
+    """
+    text, where = combined_law_source(spec, weight)
+    expected = law_layout(spec.n, spec.m)
+    return build.load_library(text, expected, where, f"law-{weight}-{spec.content_hash[:12]}")  # type: ignore[no-any-return]
 
 
 class GeneratedStep(NamedTuple):
@@ -224,7 +260,8 @@ class GeneratedCombinedLaw:
         if weight == "scaled" and not (np.isfinite(k) and k > 0):
             raise WeightError(f"scaled weight: k must be a finite number > 0, got k={k!r}")
         self.spec, self.weight, self.n, self.m, self.nv = spec, weight, spec.n, spec.m, spec.nv
-        lib = ctypes.CDLL(str(combined_law_library(spec, weight)))
+        lib = combined_law_library(spec, weight)
+        self._lib = lib  # keeps the library mapped while its functions live
         self._step_fn = lib.cc_step
         self._proj_fn = lib.cc_projection
         for fn in (self._step_fn, self._proj_fn):

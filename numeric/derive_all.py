@@ -2,12 +2,15 @@
 
 from __future__ import annotations
 
+import shutil
 from dataclasses import dataclass
 from pathlib import Path
 
+from symbolic.codegen import model_c_source, model_layout, model_numpy_source
+from symbolic.model import derive
 from symbolic.robot import RobotSpec
 
-from . import build
+from . import build, cache
 
 __all__ = ["Derived", "derive_all"]
 
@@ -19,19 +22,46 @@ class Derived:
     so_file: Path
 
 
-def derive_all(spec: RobotSpec, out: Path, *, so_file: Path | None = None) -> Derived:
+def derive_all(spec: RobotSpec, out: Path | None = None, *, so_file: Path | None = None) -> Derived:
     """Both paths from scratch (no derivation cache): CasADi → C → gcc, and SymPy → NumPy.
 
     gcc runs in its own process while SymPy derives, so the wall time is about the larger
     of the two rather than their sum.
+
+    Args:
+        spec: the robot.
+        out: a folder for ``model.c``, ``model_numpy.py`` and ``model.so`` (written atomically
+            with the user's usual permissions). None: publish them into the private cache
+            (:mod:`numeric.cache`), where :func:`numeric.load_model` finds them; never into
+            the installed package.
+        so_file: where the library goes when ``out`` is given (default ``out/model.so``).
     """
-    out = Path(out)
-    c_file = build.generate(spec, out, numpy=False, cache=False).c_file
-    if so_file is None:
-        so_file = build.library_path(c_file)
-    compilation = build.compile_shared(c_file, so_file)
+    c_text = model_c_source(derive(spec, "casadi", cache=False))
+    if out is not None:
+        out = Path(out)
+        c_file = out / build.C_FILE
+        build._write_user_file(c_file, c_text)
+        compilation = build.compile_shared(c_file, so_file or out / build.SO_FILE)
+        try:
+            py_file = build.generate(spec, out, c=False, cache=False).py_file
+        finally:
+            so = compilation.wait()
+        return Derived(c_file, py_file, so)
+    folder = cache.private_tempdir("derive")
     try:
-        py_file = build.generate(spec, out, c=False, cache=False).py_file
+        (folder / build.C_FILE).write_text(c_text, encoding="utf-8")
+        compilation = build.compile_shared(folder / build.C_FILE, folder / build.SO_FILE)
+        try:
+            py_text = model_numpy_source(derive(spec, "sympy", cache=False))
+        finally:
+            so_bytes = compilation.wait().read_bytes()
     finally:
-        compilation.wait()
-    return Derived(c_file, py_file, so_file)
+        shutil.rmtree(folder, ignore_errors=True)
+    meta = {"n": spec.n, "m": spec.m}
+    c_entry = cache.publish(build.cache_key("c-source", spec.content_hash), {build.C_FILE: c_text.encode()}, {"kind": "c-source", **meta})
+    py_entry = cache.publish(
+        build.cache_key("numpy-module", spec.content_hash), {build.PY_FILE: py_text.encode()}, {"kind": "numpy-module", **meta}
+    )
+    lib_meta = {"kind": "library", "layout": model_layout(spec.n, spec.m)}
+    lib_entry = cache.publish(build.library_key(c_text), {build.SO_FILE: so_bytes}, lib_meta)
+    return Derived(c_entry.file(build.C_FILE), py_entry.file(build.PY_FILE), lib_entry.file(build.SO_FILE))

@@ -16,7 +16,6 @@ not be called from several threads at once (load one per thread).
 from __future__ import annotations
 
 import ctypes
-import importlib.util
 import warnings
 from pathlib import Path
 from types import ModuleType
@@ -24,8 +23,8 @@ from typing import Any, Callable
 
 import numpy as np
 
-from symbolic.codegen import MODEL_FUNCTIONS, FunctionSpec
-from symbolic.errors import StateError
+from symbolic.codegen import MODEL_FUNCTIONS, FunctionSpec, model_layout
+from symbolic.errors import GeneratedCodeMismatchError, StateError
 from symbolic.robot import RobotSpec, load_robot
 
 from . import build
@@ -42,6 +41,15 @@ def _nonfinite(names: tuple[str, ...], values: tuple[Array, ...], n: int, index:
     which, i = divmod(index, n)
     return StateError(
         f"{names[which]}[{i}] is {values[which][i]!r}; every entry of {', '.join(names)} must be finite"
+    )
+
+
+def _overflow(spec: FunctionSpec, states: tuple[Array, ...]) -> StateError:
+    """The one error both backends raise when finite inputs take the model beyond float range."""
+    size = max((float(np.max(np.abs(s))) for s in states), default=0.0)
+    return StateError(
+        f"{spec.name}({', '.join(spec.inputs)}) is not finite at these inputs (largest |entry| {size:.3g}): "
+        f"{', '.join(spec.inputs)} are beyond the range the model can be evaluated in"
     )
 
 
@@ -65,6 +73,8 @@ def _c_function(lib: ctypes.CDLL, spec: FunctionSpec, n: int) -> Callable[..., t
         pos += r * c
 
     def fail(rc: int, states: tuple[Array, ...]) -> Exception:
+        if rc <= -2:
+            return _overflow(spec, states)
         if rc < 0:
             return RuntimeError(f"generated function cc_{spec.name} failed ({rc})")
         return _nonfinite(spec.inputs, states, n, rc - 1)
@@ -138,15 +148,23 @@ class _PyFunction:
             if not np.isfinite(s).all():
                 bad = int(np.flatnonzero(~np.isfinite(s))[0])
                 raise _nonfinite(self.spec.inputs, states, self.n, k * self.n + bad)
-        result = self._fn(*states)
-        return result if isinstance(result, tuple) else (result,)
+        try:
+            with np.errstate(over="ignore", invalid="ignore"):  # an overflow is reported below, once
+                result = self._fn(*states)
+        except (ValueError, OverflowError, ZeroDivisionError):  # math.sin(inf) and its kin
+            raise _overflow(self.spec, states) from None
+        out = result if isinstance(result, tuple) else (result,)
+        for value in out:
+            if not np.isfinite(value).all():
+                raise _overflow(self.spec, states)
+        return out
 
 
-def _import_file(path: Path, name: str) -> ModuleType:
-    spec = importlib.util.spec_from_file_location(name, path)
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
+def _module_from_text(text: str, where: str, name: str) -> ModuleType:
+    """A module executed from ``text``, the verified source itself (never re-read from disk)."""
+    module = ModuleType(name)
+    module.__file__ = where
+    exec(compile(text, where, "exec"), module.__dict__)  # noqa: S102 - our generator's verified output
     return module
 
 
@@ -212,14 +230,22 @@ class NumericModel:
 
 
 def _load_c(spec: RobotSpec) -> dict[str, Any]:
-    c_file = build.ensure_generated(spec, "c")
-    lib = ctypes.CDLL(str(build.shared_library(c_file)))
-    return {f.name: _c_function(lib, f, spec.n) for f in MODEL_FUNCTIONS(spec.n, spec.m)}
+    text, where = build.generated_source(spec, "c")
+    expected = model_layout(spec.n, spec.m)
+    lib = build.load_library(text, expected, where, f"model-{spec.content_hash[:12]}")
+    functions = {f.name: _c_function(lib, f, spec.n) for f in MODEL_FUNCTIONS(spec.n, spec.m)}
+    functions["_lib"] = lib  # keeps the library mapped while its functions live
+    return functions
 
 
 def _load_numpy(spec: RobotSpec) -> dict[str, Any]:
-    py_file = build.ensure_generated(spec, "numpy")
-    module = _import_file(py_file, f"combined_control_generated_{spec.content_hash[:16]}")
+    text, where = build.generated_source(spec, "numpy")
+    module = _module_from_text(text, where, f"combined_control_generated_{spec.content_hash[:16]}")
+    if (getattr(module, "N", None), getattr(module, "M", None)) != (spec.n, spec.m):
+        raise GeneratedCodeMismatchError(
+            f"{where} is for n = {getattr(module, 'N', None)}, m = {getattr(module, 'M', None)}; "
+            f"robot {spec.source} has n = {spec.n}, m = {spec.m}"
+        )
     return {f.name: _PyFunction(module, f, spec.n) for f in MODEL_FUNCTIONS(spec.n, spec.m)}
 
 

@@ -209,7 +209,7 @@ class GeneratedDriver:
             raise StateError(f"the generated law drives the combined or torque controller, not {controller!r}")
         n, m = spec.n, spec.m
         self.controller, self.n, self.m = controller, n, m
-        lib = ctypes.CDLL(str(combined_law_library(spec, weight)))
+        lib = combined_law_library(spec, weight)
         self._lib = lib  # keep the library loaded while the function pointer lives
         self.fn = lib.cc_step
         self.fn.argtypes = (ctypes.c_void_p, ctypes.c_void_p)

@@ -24,11 +24,13 @@ from __future__ import annotations
 import math
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass, fields
+from pathlib import Path
 from typing import TYPE_CHECKING, Any, Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from symbolic.codegen import safe_label
 from symbolic.errors import ScenarioError, StateError
 from symbolic.robot import RobotSpec, load_robot
 from numeric.state import as_state
@@ -176,10 +178,14 @@ def mjcf_xml(
         raise ScenarioError(f"timestep must be a finite number of seconds > 0, got {timestep!r}")
     more = MjcfExtras.coerce(extras)
 
+    # Attribute values are escaped by ElementTree; comments are not (a "-->" in a path would end
+    # one, and XML forbids "--" in them), so the comment names the file only by its safe label
+    # with no "--", and the content hash.
+    source_label = safe_label(Path(spec.source).name).replace("-", "_")
     root = ET.Element("mujoco", model=spec.name)
     root.append(
         ET.Comment(
-            f" written by sim.mjcf from {spec.source} (content hash {spec.content_hash[:16]}); "
+            f" written by sim.mjcf from {source_label} (content hash {spec.content_hash[:16]}); "
             "regenerate rather than edit "
         )
     )

@@ -1,6 +1,8 @@
 """Robot files and the symbolic model: SymPy closed forms and CasADi graphs from one chain."""
 
 from .errors import (
+    CacheEntryError,
+    CacheError,
     CombinedControlError,
     CompilerError,
     DivergenceError,
@@ -10,12 +12,16 @@ from .errors import (
     ScenarioError,
     SingularityError,
     StateError,
+    UntrustedCacheError,
     WeightError,
 )
 from .model import SymbolicModel, closed_form, derive
 from .robot import MAX_LINKS, Link, Platform, RobotSpec, load_robot, robot_from_dict, shipped_robots
 
 __all__ = [
+    "CacheEntryError",
+    "CacheError",
+    "UntrustedCacheError",
     "CombinedControlError",
     "CompilerError",
     "DivergenceError",

@@ -17,6 +17,9 @@ __all__ = [
     "GainError",
     "ScenarioError",
     "DivergenceError",
+    "CacheError",
+    "UntrustedCacheError",
+    "CacheEntryError",
 ]
 
 
@@ -66,3 +69,15 @@ class ScenarioError(CombinedControlError, ValueError):
 
 class DivergenceError(CombinedControlError, RuntimeError):
     """A simulation diverged (NaN, simulator warning, or time that stopped advancing)."""
+
+
+class CacheError(CombinedControlError, OSError):
+    """The generated-code cache cannot be used: not creatable, not writable, a file in the way."""
+
+
+class UntrustedCacheError(CacheError, PermissionError):
+    """The cache folder is another user's, writable by group or others, or a symlink: never used."""
+
+
+class CacheEntryError(CacheError):
+    """A cache entry failed a check (owner, mode, symlink, digest, shape); it is discarded and rebuilt."""

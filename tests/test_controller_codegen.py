@@ -13,7 +13,7 @@ import pytest
 from numeric import load_model
 from numeric.control_laws import Gains, Reference
 from numeric.controller_bench import bench_controller_step, pinocchio_combined_step
-from numeric.controller_codegen import GENERATED_WEIGHTS, GeneratedCombinedLaw, combined_law_library
+from numeric.controller_codegen import GENERATED_WEIGHTS, GeneratedCombinedLaw, combined_law_library, combined_law_source
 from numeric.controllers import CombinedController, TorqueController
 from numeric.projectors import project
 from symbolic import load_robot, robot_from_dict
@@ -111,12 +111,13 @@ def test_generated_law_on_a_robot_nobody_wrote_into_the_tests() -> None:
 
 def test_generated_source_carries_the_robot_hash_and_is_cached_per_weight() -> None:
     spec = load_robot("paper")
+    sources = {w: combined_law_source(spec, w) for w in ("scaled", "inertia")}
+    assert sources["scaled"][1] != sources["inertia"][1]
     libs = {w: combined_law_library(spec, w) for w in ("scaled", "inertia")}
-    assert libs["scaled"] != libs["inertia"]
-    from numeric.controller_codegen import _source_path
-
-    text = _source_path(spec, "scaled").read_text()
+    assert libs["scaled"]._handle != libs["inertia"]._handle
+    text = sources["scaled"][0]
     assert read_banner_hash(text) == spec.content_hash and "Do not edit" in text
+    assert combined_law_source(spec, "scaled") == sources["scaled"]  # cached: the same entry
 
 
 def test_generated_law_reports_non_finite_inputs_and_bad_weights() -> None:

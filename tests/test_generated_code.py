@@ -78,33 +78,42 @@ def test_an_unchanged_shipped_robot_loads_its_committed_code(tmp_path, monkeypat
 
 
 def test_a_cached_model_whose_banner_does_not_match_is_refused(tmp_path, monkeypatch):
+    """Someone else's code, with a manifest made to match its digest, in this robot's entry."""
+    import hashlib
+    import json
+
+    from numeric import cache
+
     monkeypatch.setenv("COMBINED_CONTROL_CACHE", str(tmp_path / "cache"))
     d = load_robot("paper").to_dict()
     d["name"] = "mine"
     d["arm"][3]["mass"] = 0.07
     spec = robot_from_dict(d, source=str(tmp_path / "mine.toml"))
-    folder = build.generated_dir_for(spec)
-    assert folder.is_relative_to(tmp_path / "cache")
-    # Someone else's code dropped into this robot's cache folder.
-    folder.mkdir(parents=True)
-    shutil.copyfile(build.GENERATED_DIR / "paper" / build.PY_FILE, folder / build.PY_FILE)
+    load_model(spec, backend="numpy")
+    (entry,) = [p for p in cache.trusted_root().iterdir() if p.name.startswith("numpy-module")]
+    assert entry.is_relative_to(tmp_path / "cache")
+    foreign = (build.GENERATED_DIR / "paper" / build.PY_FILE).read_bytes()
+    (entry / build.PY_FILE).write_bytes(foreign)
+    manifest = json.loads((entry / cache.MANIFEST).read_text())
+    manifest["files"][build.PY_FILE] = hashlib.sha256(foreign).hexdigest()
+    (entry / cache.MANIFEST).write_text(json.dumps(manifest))
     with pytest.raises(GeneratedCodeMismatchError, match="content hash"):
         load_model(spec, backend="numpy")
 
 
 def test_a_new_robot_is_generated_once_into_the_cache_and_reused(tmp_path, monkeypatch):
+    from numeric import cache
+
     monkeypatch.setenv("COMBINED_CONTROL_CACHE", str(tmp_path / "cache"))
     d = load_robot("paper").to_dict()
     d["arm"] = d["arm"][:2]
     d.pop("assumptions")
     spec = robot_from_dict(d, source="two-links")
     model = load_model(spec, backend="c")
-    c_file = build.generated_dir_for(spec) / build.C_FILE
-    stamp = c_file.stat().st_mtime_ns
-    libs = list((tmp_path / "cache" / "lib").glob("*.so"))
-    assert len(libs) == 1
+    entries = sorted(p.name for p in cache.trusted_root().iterdir())
+    assert [e.split("-")[0] for e in entries] == ["c", "library"]
+    stamps = {p: p.stat().st_mtime_ns for p in cache.trusted_root().rglob("*")}
     again = load_model(spec, backend="c")
-    assert c_file.stat().st_mtime_ns == stamp
-    assert list((tmp_path / "cache" / "lib").glob("*.so")) == libs
+    assert {p: p.stat().st_mtime_ns for p in cache.trusted_root().rglob("*")} == stamps
     q = np.linspace(-1, 1, 5)
     assert np.array_equal(model.H(q), again.H(q))

@@ -11,18 +11,17 @@ HELP = "derive the model of a robot file, generate C and NumPy code, compile; pr
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--robot", default="paper", help="a shipped robot's name or a robot file's path (default: paper)")
-    p.add_argument("--out", type=Path, help="folder for the generated files (default: the cache, or the committed folder of a shipped robot)")
+    p.add_argument("--out", type=Path, help="folder for the generated files (default: the private cache, where load_model finds them)")
 
 
 def run(args: argparse.Namespace) -> int:
-    from numeric import build
     from numeric.derive_all import derive_all
     from symbolic.robot import load_robot
 
     spec = load_robot(args.robot)
-    out = args.out or build.generated_dir_for(spec)
     start = time.perf_counter()
-    result = derive_all(spec, out)
+    # Into the cache or --out: never into the installed package, even for a shipped robot.
+    result = derive_all(spec, args.out)
     elapsed = time.perf_counter() - start
     print(f"robot {spec.name!r} ({spec.source}), n={spec.n} (nv={spec.nv}, nt={spec.nt}), m={spec.m}")
     print(f"content hash {spec.content_hash}")
