@@ -13,11 +13,14 @@ compares it with a tolerance:
   κ the sum of the condition numbers of the matrices the computation solves with (first-order
   rounding errors add, each amplified by its own condition number), c = :data:`SAFETY`.
 
-``expect="holds"`` passes when ρ ≤ τ at every state; ``expect="fails"`` when ρ > τ at some state
-(the claim is refuted by a witness). ``max_residual`` and ``tolerance`` are ρ and τ at the
-deciding state, the one with the largest ρ/τ: for a claim that holds, the state closest to
-breaking it; for one that fails, the clearest witness. ``largest_residual`` is max ρ and
-``largest_state`` where it occurs. A NaN residual never passes.
+``expect="holds"`` passes when ρ ≤ τ at every state; ``expect="fails"`` when ρ ≥
+:data:`WITNESS_RATIO` · τ at some state (the claim is refuted by a witness well above the noise:
+a residual just over its rounding bound could be a bound that is slightly too tight or a broken
+computation, not a refutation). ``max_residual`` and ``tolerance`` are ρ and τ at the deciding
+state, the one with the largest ρ/τ: for a claim that holds, the state closest to breaking it;
+for one that fails, the clearest witness; ``ratio`` is their quotient, reported so that a
+failure shows how far above its noise it is. ``largest_residual`` is max ρ and ``largest_state``
+where it occurs. A NaN residual never passes.
 """
 
 from __future__ import annotations
@@ -26,12 +29,18 @@ import math
 from dataclasses import dataclass, field
 from typing import Any
 
-__all__ = ["CheckResult", "SAFETY", "CHECK_NAMES", "WEIGHT_LABELS", "METHODS", "expectation", "state_dict", "verdict"]
+__all__ = ["CheckResult", "SAFETY", "WITNESS_RATIO", "CHECK_NAMES", "WEIGHT_LABELS", "METHODS", "expectation", "state_dict",
+           "verdict"]
 
 # Rounding-error bounds of backward-stable factorisations carry modest constants (a few n for
 # Cholesky and LU); 10 more covers them and the norm inequalities, and is still 10^8 below the
 # O(1e-6 … 1) relative residual a wrong term leaves (see the tests that plant one).
 SAFETY = 10.0
+# A check expected to fail needs a witness this many times its tolerance. The claims that hold
+# stay below 0.02 τ at 10,000 states (rounding reaches a few percent of its bound), and the
+# wrong terms the tests plant leave 10⁶ τ and more, as every refuted claim of the paper does
+# (≥ 7·10⁷ τ); 10³ τ is 5·10⁴ times the noise seen and still 10³ below the weakest refutation.
+WITNESS_RATIO = 1e3
 
 CHECK_NAMES = (
     "jjpinv_identity",
@@ -97,11 +106,21 @@ class CheckResult:
     note: str = ""
     extra: dict[str, Any] = field(default_factory=dict)
 
+    @property
+    def ratio(self) -> float:
+        """ρ/τ at the deciding state (inf for a nonzero residual against tolerance 0, NaN when unknown)."""
+        if math.isnan(self.max_residual) or math.isnan(self.tolerance):
+            return math.nan
+        if self.tolerance > 0:
+            return self.max_residual / self.tolerance
+        return math.inf if self.max_residual > 0 else 0.0
+
     def to_dict(self, states: bool = False) -> dict[str, Any]:
         """The JSON object of ``combined-control verify`` (non-finite numbers become null).
 
         Args:
-            states: also include ``worst_state``, ``largest_residual``, ``largest_state`` and ``note``.
+            states: also include ``ratio`` (ρ/τ at the deciding state), ``worst_state``,
+                ``largest_residual``, ``largest_state`` and ``note``.
         """
         out: dict[str, Any] = {
             "name": self.name,
@@ -114,6 +133,7 @@ class CheckResult:
             "passed": bool(self.passed),
         }
         if states:
+            out["ratio"] = _json_number(self.ratio)
             out["worst_state"] = self.worst_state
             out["largest_residual"] = None if self.largest_residual is None else _json_number(self.largest_residual)
             out["largest_state"] = self.largest_state
@@ -124,11 +144,13 @@ class CheckResult:
 def verdict(expect: str, ratios: Any) -> bool:
     """Whether per-state ratios ρ/τ (NaN: unknown) give the expected outcome.
 
-    ``holds``: every ratio ≤ 1. ``fails``: some ratio > 1. Any NaN fails either way.
+    ``holds``: every ratio ≤ 1. ``fails``: some ratio ≥ :data:`WITNESS_RATIO` (a witness well
+    above the noise; a ratio between 1 and it refutes nothing and passes neither way). Any NaN
+    fails either way.
     """
     import numpy as np
 
     r = np.asarray(ratios, dtype=float)
     if r.size == 0 or np.isnan(r).any():
         return False
-    return bool(np.all(r <= 1.0)) if expect == "holds" else bool(np.any(r > 1.0))
+    return bool(np.all(r <= 1.0)) if expect == "holds" else bool(np.any(r >= WITNESS_RATIO))

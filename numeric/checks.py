@@ -108,7 +108,8 @@ def format_table(results: Iterable[CheckResult]) -> str:
     for r in results:
         verdict = "ok" if r.passed else "FAILED"
         if r.passed and r.expect == "fails":
-            verdict = "ok (fails as expected)"
+            # How far above its noise the witness is (ρ/τ ≥ WITNESS_RATIO to count; inf: exact arithmetic).
+            verdict = f"ok (fails as expected, ρ/τ = {r.ratio:.2g})" if r.method == "float" else "ok (fails as expected)"
         rows.append((r.name, r.weight, r.method, r.expect, f"{r.max_residual:.3g}", f"{r.tolerance:.3g}", str(r.samples), verdict))
         if r.name == "dynamic_consistency" and r.method == "float" and r.largest_state is not None:
             q = ", ".join(f"{v:.3f}" for v in r.largest_state["q"])

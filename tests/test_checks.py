@@ -194,3 +194,31 @@ def test_every_check_has_its_expected_verdict_on_random_robots_up_to_eight_links
     model = load_model(spec, backend="numpy")
     res = run_checks(model, samples=2000)
     assert all(r.passed for r in res), [(r.name, r.weight, r.method, r.max_residual, r.tolerance) for r in res if not r.passed]
+
+
+def test_an_expected_failure_needs_a_witness_far_above_its_noise():
+    from numeric.check_result import WITNESS_RATIO
+
+    # A residual just over its rounding bound refutes nothing: before, any ratio > 1 passed as the failure.
+    assert verdict("fails", [0.01, 2.0]) is False
+    assert verdict("fails", [0.01, 0.999 * WITNESS_RATIO]) is False
+    assert verdict("fails", [0.01, WITNESS_RATIO]) is True
+    # And it does not pass as a claim that holds either.
+    assert verdict("holds", [0.01, 2.0]) is False
+
+
+def test_garbage_just_above_the_tolerance_cannot_pass_as_the_expected_inconsistency():
+    s = check_float.evaluate_states(MODEL, *check_float.random_states(MODEL, 4, 0, 1.0))
+    tau = np.full(4, 1e-13)
+    garbage = check_float._record("dynamic_consistency", "inertia", np.full(4, 3e-13), tau, s)
+    assert garbage.expect == "fails" and not garbage.passed and garbage.ratio == pytest.approx(3.0)
+    real = check_float._record("dynamic_consistency", "inertia", np.array([3e-13, 3e-3, 0.0, 0.0]), tau, s)
+    assert real.passed and real.ratio == pytest.approx(3e10) and real.to_dict(states=True)["ratio"] == pytest.approx(3e10)
+
+
+def test_every_expected_failure_of_the_paper_robot_is_a_witness_far_above_the_noise(paper_results):
+    from numeric.check_result import WITNESS_RATIO
+
+    fails = [r for r in paper_results if r.expect == "fails" and r.method == "float"]
+    assert fails and all(r.passed and r.ratio >= WITNESS_RATIO for r in fails)
+    assert "fails as expected, ρ/τ = " in format_table(paper_results)
