@@ -3,10 +3,17 @@
 "About the same", "much larger", "does not move" become the thresholds of :data:`THRESHOLDS`
 (each with why it has its value) and the comparisons :func:`same`, :func:`larger` and
 :func:`much_larger`; :mod:`sim.claims` judges the paper's claims with them.
+
+Every comparison a judgement makes through :class:`Evidence` (``ev.same``, ``ev.larger``,
+``ev.much_larger``, ``ev.below``, ``ev.at_least``) is kept as a :class:`Comparison`: the figure,
+the threshold it was held against and the threshold value at which it would come out the other
+way. A claim's **margin** is its decisive comparison (:func:`decisive`): for a claim that holds,
+the one nearest to flipping; for one that does not, the failing one nearest to passing.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
@@ -20,15 +27,15 @@ if TYPE_CHECKING:
 __all__ = [
     "ABOUT_SAME_RATIO", "ERROR_RESOLUTION_M", "MUCH_LARGER_RATIO", "NOTICEABLE_MOTION_M", "RECOVERY_WINDOW_S",
     "RELATION_TOL", "SETTLE_S", "THRESHOLDS", "VERDICTS", "WORKSPACE_BOUNDARY_REACH",
-    "Evidence", "Finding", "Threshold", "larger", "much_larger", "same",
+    "Comparison", "Evidence", "Finding", "Threshold", "decisive", "larger", "much_larger", "same",
 ]
 
 VERDICTS = ("holds", "does not hold", "not comparable")
 
 # ----------------------------------------------------------------------------- thresholds
-#: "About the same": the larger of two figures is at most this times the smaller.
-ABOUT_SAME_RATIO = 1.5
-#: "Much larger": at least this times the other (twice the widest ratio still called "about the same").
+#: "About the same": the larger of two figures is at most this times the smaller (the paper's widest, Section 5.5).
+ABOUT_SAME_RATIO = 1.25
+#: "Much larger": at least this times the other (our choice: the paper gives no number).
 MUCH_LARGER_RATIO = 3.0
 #: Two task errors closer than this (m) are the same whatever their ratio.
 ERROR_RESOLUTION_M = 1e-4
@@ -56,10 +63,13 @@ class Threshold:
 
 THRESHOLDS: tuple[Threshold, ...] = (
     Threshold("ABOUT_SAME_RATIO", ABOUT_SAME_RATIO, "",
-              "the paper calls AIAEs of 6.9, 8.0 and 8.6 mm against 7.5 mm (ratio up to 1.25) 'approximately the same'; "
-              "1.5 leaves room for the Section 4 gains, which the paper does not give and we had to choose"),
+              "the paper's own widest 'approximately the same' (Section 5.5): the AIAEs among obstacles, 6.9, 8.0 and "
+              "8.6 mm, are 'approximately same as in undisturbed case' (7.5 mm), so 8.6/6.9 = 1.246 is still the same; "
+              "taken as the paper gives it, with no room added for the gains we had to choose (each claim's margin shows "
+              "the ratio at which it would flip)"),
     Threshold("MUCH_LARGER_RATIO", MUCH_LARGER_RATIO, "",
-              "twice the widest ratio still counted as 'about the same' (1.5), so no figure is both"),
+              "the paper gives no number for 'much larger/higher'; 3 is our choice, more than twice the widest 'about the "
+              "same' ratio (1.25), so no figure is both; each claim's margin shows the ratio at which it would flip"),
     Threshold("ERROR_RESOLUTION_M", ERROR_RESOLUTION_M, "m",
               "the paper reports task errors to 0.1 mm (AIAE 7.5, 8.5, 6.9 mm): closer errors cannot be told apart at its "
               "precision; applies to 'about the same' and to 'larger' alike"),
@@ -100,6 +110,63 @@ def much_larger(a: float, b: float, resolution: float = 0.0) -> bool:
     return a - b > resolution and (b <= 0 or a >= MUCH_LARGER_RATIO * b)
 
 
+@dataclass(frozen=True)
+class Comparison:
+    """One threshold test a verdict rests on.
+
+    Attributes:
+        what: the figure, in words ("combined/torque AIAE").
+        threshold: the threshold's name (:data:`THRESHOLDS`), or ``"0"`` for an ordering a > b.
+        value: the threshold's value.
+        figure: the figure held against it, in the threshold's unit: the threshold value at which
+            this test would come out the other way (``flips_at``).
+        needs: ``"at most"`` or ``"above"`` / ``"at least"``: which side of the threshold the claim needs.
+        passed: the figure lies on that side.
+        unit: the threshold's unit.
+    """
+
+    what: str
+    threshold: str
+    value: float
+    figure: float
+    needs: str
+    passed: bool
+    unit: str = ""
+
+    @property
+    def factor(self) -> float:
+        """figure / threshold value (1: on the threshold); inf for a zero threshold."""
+        return self.figure / self.value if self.value else math.inf
+
+    def _distance(self) -> float:
+        if self.value == 0 or not (math.isfinite(self.figure) and self.figure > 0 and self.value > 0):
+            return math.inf if self.figure != self.value else 0.0
+        return abs(math.log(self.figure / self.value))
+
+    def text(self) -> str:
+        """``"flips at ABOUT_SAME_RATIO = 1.32 (threshold 1.25; ratio of combined and torque AIAE)"``; lengths in mm."""
+        scale, unit = (1e3, " mm") if self.unit == "m" else (1.0, f" {self.unit}" if self.unit else "")
+        if self.threshold == "0":
+            return f"{self.what} = {scale * self.figure:.3g}{unit}: flips at 0"
+        return (f"flips at {self.threshold} = {scale * self.figure:.3g}{unit} "
+                f"(threshold {scale * self.value:.3g}{unit}; {self.what})")
+
+    def to_json(self) -> dict[str, Any]:
+        return {"what": self.what, "threshold": self.threshold, "value": self.value, "flips_at": self.figure,
+                "factor": self.factor if math.isfinite(self.factor) else None, "needs": self.needs, "passed": self.passed,
+                "unit": self.unit}
+
+
+def decisive(comparisons: list[Comparison], holds: bool | None) -> Comparison | None:
+    """The comparison a verdict turns on: nearest to flipping (holds) or, of the failed ones, nearest to passing.
+
+    A claim judged ``not comparable`` after a test (a difference within the noise) is turned by
+    the test that failed, as one that does not hold.
+    """
+    pool = [c for c in comparisons if c.passed == bool(holds)]
+    return min(pool, key=Comparison._distance) if pool else None
+
+
 # ----------------------------------------------------------------------------- records
 @dataclass
 class Finding:
@@ -112,13 +179,62 @@ class Finding:
 
 @dataclass
 class Evidence:
-    """The runs a claim is judged on, the robot, and its model (for figures the theory gives)."""
+    """The runs a claim is judged on, the robot, its model, and the comparisons the judgement made.
+
+    The comparison methods return what :func:`same`, :func:`larger`, :func:`much_larger` and
+    the plain threshold tests return, and keep a :class:`Comparison` of each in
+    ``comparisons`` (:func:`sim.claims.evaluate` empties it before each claim).
+    """
 
     runs: Runs
     spec: "RobotSpec"
     model: Any
     quick: bool = False
     cache: dict[str, Any] = field(default_factory=dict)
+    comparisons: list[Comparison] = field(default_factory=list)
 
     def __getitem__(self, key: str) -> "SimResult":
         return self.runs[key]  # type: ignore[return-value]
+
+    def _keep(self, c: Comparison) -> bool:
+        self.comparisons.append(c)
+        return c.passed
+
+    def _alike(self, what: str, a: float, b: float, resolution: float, claim_needs_same: bool) -> bool:
+        is_same = same(a, b, resolution)
+        passed = is_same if claim_needs_same else not is_same
+        needs = "at most" if claim_needs_same else "above"
+        diff, ratio = abs(a - b), _ratio(a, b)
+        if diff <= resolution:
+            # Decided by the resolution: the ratio does not matter until the resolution drops below |a − b|.
+            return self._keep(Comparison(f"|difference| of {what}", "ERROR_RESOLUTION_M", resolution, diff, needs,
+                                         passed, "m"))
+        return self._keep(Comparison(f"ratio of {what}", "ABOUT_SAME_RATIO", ABOUT_SAME_RATIO, ratio, needs, passed))
+
+    def same(self, what: str, a: float, b: float, resolution: float = 0.0) -> bool:
+        """:func:`same`, kept."""
+        return self._alike(what, a, b, resolution, True)
+
+    def larger(self, what: str, a: float, b: float, resolution: float = 0.0) -> bool:
+        """:func:`larger`, kept (an ``a`` not above ``b`` is kept as the ordering that failed)."""
+        if not a > b:
+            return self._keep(Comparison(f"{what}: first minus second", "0", 0.0, a - b, "above", False))
+        return self._alike(what, a, b, resolution, False)
+
+    def much_larger(self, what: str, a: float, b: float, resolution: float = 0.0) -> bool:
+        """:func:`much_larger`, kept."""
+        ok = much_larger(a, b, resolution)
+        if not a - b > resolution:
+            return self._keep(Comparison(f"difference of {what}", "ERROR_RESOLUTION_M", resolution, a - b, "above", ok, "m"))
+        ratio = math.inf if b <= 0 else a / b
+        return self._keep(Comparison(f"ratio of {what}", "MUCH_LARGER_RATIO", MUCH_LARGER_RATIO, ratio, "at least", ok))
+
+    def below(self, what: str, figure: float, threshold: str, value: float, unit: str = "", strict: bool = True) -> bool:
+        """``figure < value`` (``<=`` unless ``strict``), kept against the named threshold."""
+        ok = figure < value if strict else figure <= value
+        return self._keep(Comparison(what, threshold, value, figure, "at most", ok, unit))
+
+    def at_least(self, what: str, figure: float, threshold: str, value: float, unit: str = "", strict: bool = False) -> bool:
+        """``figure >= value`` (``>`` if ``strict``), kept against the named threshold."""
+        ok = figure > value if strict else figure >= value
+        return self._keep(Comparison(what, threshold, value, figure, "above" if strict else "at least", ok, unit))

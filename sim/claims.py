@@ -14,20 +14,22 @@ prints them beside the table.
 
 from __future__ import annotations
 
+import math
 import traceback
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any, Callable
 
 from . import claim_judges as J
 from .claim_rules import (ABOUT_SAME_RATIO, ERROR_RESOLUTION_M, MUCH_LARGER_RATIO, NOTICEABLE_MOTION_M, RECOVERY_WINDOW_S,
-                          RELATION_TOL, SETTLE_S, THRESHOLDS, VERDICTS, WORKSPACE_BOUNDARY_REACH, Evidence, Finding,
-                          Threshold, larger, much_larger, same)
+                          RELATION_TOL, SETTLE_S, THRESHOLDS, VERDICTS, WORKSPACE_BOUNDARY_REACH, Comparison, Evidence,
+                          Finding, Threshold, decisive, larger, much_larger, same)
 from .runset import RunFailure, RunSpec, Runs
 
 __all__ = [
     "ABOUT_SAME_RATIO", "CLAIMS", "ERROR_RESOLUTION_M", "EXTRA_RUNS", "MUCH_LARGER_RATIO", "NOTICEABLE_MOTION_M",
     "RECOVERY_WINDOW_S", "RELATION_TOL", "SETTLE_S", "THRESHOLDS", "VERDICTS", "WORKSPACE_BOUNDARY_REACH",
-    "Claim", "ClaimResult", "Evidence", "Finding", "Threshold", "evaluate", "larger", "much_larger", "paper_runs", "same",
+    "Claim", "ClaimResult", "Comparison", "Evidence", "Finding", "Threshold", "evaluate", "larger", "much_larger",
+    "paper_runs", "same",
 ]
 
 
@@ -56,7 +58,13 @@ class Claim:
 
 @dataclass
 class ClaimResult:
-    """A judged claim, as ``claims.json`` and the report hold it."""
+    """A judged claim, as ``claims.json`` and the report hold it.
+
+    ``comparisons`` are every threshold test the judgement made (:class:`Comparison`);
+    ``margin`` says in words at which threshold value the verdict would flip, from the decisive
+    one (:func:`sim.claim_rules.decisive`); ``threshold``, ``threshold_value``, ``flips_at`` and
+    ``factor`` (flips_at / threshold value) are its numbers (None when not comparable).
+    """
 
     id: str
     section: str
@@ -67,9 +75,30 @@ class ClaimResult:
     runs: list[str]
     thresholds: list[str]
     error: str | None = None
+    comparisons: list[Comparison] = field(default_factory=list)
+    decisive: Comparison | None = None
+
+    @property
+    def margin(self) -> str:
+        """The verdict's margin in words: ``"flips at ABOUT_SAME_RATIO = 1.32 (threshold 1.25; ...)"``."""
+        if self.decisive is None:
+            return "none: no verdict to flip" if self.verdict == VERDICTS[2] else "no threshold decides it"
+        failing = sum(not c.passed for c in self.comparisons)
+        more = f"; {failing - 1} more test(s) fail too" if self.verdict == VERDICTS[1] and failing > 1 else ""
+        return self.decisive.text() + more
 
     def to_json(self) -> dict[str, Any]:
-        return {k: getattr(self, k) for k in ("id", "section", "paper", "verdict", "reason", "figures", "runs", "thresholds", "error")}
+        out = {k: getattr(self, k) for k in ("id", "section", "paper", "verdict", "reason", "figures", "runs", "thresholds", "error")}
+        d = self.decisive
+        out.update({
+            "margin": self.margin,
+            "threshold": None if d is None else d.threshold,
+            "threshold_value": None if d is None else d.value,
+            "flips_at": None if d is None else d.figure,
+            "factor": None if d is None or not math.isfinite(d.factor) else d.factor,
+            "comparisons": [c.to_json() for c in self.comparisons],
+        })
+        return out
 
 
 #: Runs some claims need beyond the paper's own comparisons.
@@ -78,6 +107,10 @@ EXTRA_RUNS: dict[str, RunSpec] = {
     "segment-force/fixed": RunSpec.make("segment-force/fixed", "segment-force", "fixed", cost=25.0),
     # Section 3.2.2: combined control with the weight of Eq. 21, claimed dynamically consistent.
     "wall/combined/selection": RunSpec.make("wall/combined/selection", "wall", "combined", cost=2.0, weight="selection"),
+    # The small circle's numerical noise floor: both controllers again at half the physics step.
+    "small-circle/fixed/fine": RunSpec.make("small-circle/fixed/fine", "small-circle", "fixed", cost=30.0, substeps=2),
+    "small-circle/combined/fine": RunSpec.make("small-circle/combined/fine", "small-circle", "combined", cost=6.0,
+                                               substeps=2),
 }
 
 
@@ -114,7 +147,8 @@ CLAIMS: tuple[Claim, ...] = (
     Claim("small-circle/fixed-like-mobile", "5.4", "The AIAE of the fixed manipulator was 7.5 mm and of mobile manipulator was 8.5 mm",
         J.runs_of("small-circle", ("fixed", "combined")), J.small_same, ("ABOUT_SAME_RATIO", "ERROR_RESOLUTION_M")),
     Claim("small-circle/mobile-slightly-worse", "5.4", "The accuracy of the mobile manipulator was slightly smaller",
-        J.runs_of("small-circle", ("fixed", "combined")), J.small_slightly_worse, ("ABOUT_SAME_RATIO", "ERROR_RESOLUTION_M")),
+        J.runs_of("small-circle", ("fixed", "combined")) + ("small-circle/fixed/fine", "small-circle/combined/fine"),
+        J.small_slightly_worse, ("ABOUT_SAME_RATIO", "ERROR_RESOLUTION_M")),
     Claim("small-circle/real-robot-figures", "5.4", "AIAE 7.5 mm (fixed) and 8.5 mm (mobile) on the real robot",
         J.runs_of("small-circle", ("fixed", "combined")), J.small_real_robot, ("ABOUT_SAME_RATIO", "MUCH_LARGER_RATIO", "ERROR_RESOLUTION_M")),
     Claim("large-circle/fixed-fails-at-boundary", "5.4", "the motion of the fixed manipulator before reaching the end of its workspace, after that point the tracking error started to increase",
@@ -186,6 +220,7 @@ def evaluate(runs: Runs, claims: "tuple[Claim, ...] | None" = None, quick: bool 
     out = []
     for claim in CLAIMS if claims is None else claims:
         error = None
+        ev.comparisons = []
         refusal = _unusable(claim, runs)
         if refusal is not None:
             finding = Finding({}, None, refusal)
@@ -196,7 +231,10 @@ def evaluate(runs: Runs, claims: "tuple[Claim, ...] | None" = None, quick: bool 
                 finding = Finding({}, None, f"evaluation failed: {type(exc).__name__}: {exc}")
                 error = traceback.format_exc()
         verdict = VERDICTS[2] if finding.holds is None else VERDICTS[0] if finding.holds else VERDICTS[1]
-        reason = finding.reason + (" [quick run: durations shortened, not the paper's]" if quick else "")
-        out.append(ClaimResult(claim.id, claim.section, claim.paper, verdict, reason, finding.figures,
-                               list(claim.needs), list(claim.thresholds), error))
+        result = ClaimResult(claim.id, claim.section, claim.paper, verdict, finding.reason, finding.figures,
+                             list(claim.needs), list(claim.thresholds), error, list(ev.comparisons),
+                             decisive(ev.comparisons, finding.holds))
+        result.reason += f" Margin: {result.margin}." if result.decisive is not None else ""
+        result.reason += " [quick run: durations shortened, not the paper's]" if quick else ""
+        out.append(result)
     return out

@@ -162,3 +162,89 @@ def test_the_largest_error_counts_as_a_collisions_only_during_or_just_after_cont
     assert verdict(0.2 + 0.5 * cl.RECOVERY_WINDOW_S) == "holds"
     assert verdict(0.2 + 1.1 * cl.RECOVERY_WINDOW_S) == "does not hold"
     assert verdict(0.05) == "does not hold"  # before the contact: not caused by it
+
+
+# ----------------------------------------------------------------------------- thresholds from the paper, margins
+def test_about_the_same_is_the_papers_own_widest_ratio():
+    # Section 5.5: AIAEs of 6.9, 8.0 and 8.6 mm are all "approximately same" as the undisturbed 7.5 mm.
+    assert cl.ABOUT_SAME_RATIO == 1.25 and 8.6 / 6.9 <= cl.ABOUT_SAME_RATIO < 8.6 / 6.9 + 0.01
+
+
+def _with_aiae(run, aiae):
+    return dataclasses.replace(run, metrics=dataclasses.replace(run.metrics, aiae_m=aiae))
+
+
+def test_every_judged_claim_gives_its_margin_and_the_margin_is_where_it_flips(platform_runs, monkeypatch):
+    claim = _claim("fast-circle/torque-like-combined")
+    base = platform_runs["platform-force/combined"]
+    runs = {"fast-circle/torque": _with_aiae(base, 1.0e-3), "fast-circle/combined": _with_aiae(base, 1.32e-3)}
+    out = cl.evaluate(runs, claims=(claim,))[0]
+    doc = out.to_json()
+    assert out.verdict == "does not hold"  # 1.32 > 1.25 (it held under the old 1.5)
+    assert doc["threshold"] == "ABOUT_SAME_RATIO" and doc["flips_at"] == pytest.approx(1.32)
+    assert doc["factor"] == pytest.approx(1.32 / 1.25)
+    assert "flips at ABOUT_SAME_RATIO = 1.32" in doc["margin"] and doc["margin"] in out.reason
+    # The margin is the truth: just past it the verdict turns.
+    from sim import claim_rules
+
+    monkeypatch.setattr(claim_rules, "ABOUT_SAME_RATIO", 1.33)
+    assert cl.evaluate(runs, claims=(claim,))[0].verdict == "holds"
+    monkeypatch.setattr(claim_rules, "ABOUT_SAME_RATIO", 1.31)
+    assert cl.evaluate(runs, claims=(claim,))[0].verdict == "does not hold"
+
+
+def test_a_margin_names_the_resolution_when_the_resolution_decides(platform_runs):
+    claim = _claim("fast-circle/torque-like-combined")
+    base = platform_runs["platform-force/combined"]
+    runs = {"fast-circle/torque": _with_aiae(base, 1e-6), "fast-circle/combined": _with_aiae(base, 3e-5)}
+    doc = cl.evaluate(runs, claims=(claim,))[0].to_json()
+    assert doc["verdict"] == "holds" and doc["threshold"] == "ERROR_RESOLUTION_M"
+    assert doc["flips_at"] == pytest.approx(2.9e-5) and "0.029 mm" in doc["margin"]
+
+
+def test_every_claim_in_the_table_carries_a_margin_key(platform_runs):
+    for res in cl.evaluate(platform_runs):
+        doc = res.to_json()
+        assert {"margin", "threshold", "flips_at", "factor", "comparisons"} <= set(doc)
+        assert isinstance(doc["margin"], str) and doc["margin"]
+        if res.verdict != "not comparable":
+            assert doc["comparisons"] and doc["threshold"] is not None, res.id
+
+
+def _small_circle(base, fixed, mobile, fixed_fine, mobile_fine):
+    return {"small-circle/fixed": _with_aiae(base, fixed), "small-circle/combined": _with_aiae(base, mobile),
+            "small-circle/fixed/fine": _with_aiae(base, fixed_fine),
+            "small-circle/combined/fine": _with_aiae(base, mobile_fine)}
+
+
+def test_a_difference_below_the_measured_noise_is_not_comparable_not_refuted(platform_runs):
+    claim = _claim("small-circle/mobile-slightly-worse")
+    base = platform_runs["platform-force/combined"]
+    # mobile − fixed = −2e-8 m; the reruns at half the physics step move the AIAEs by 5e-8 m.
+    out = cl.evaluate(_small_circle(base, 1.2e-6, 1.18e-6, 1.25e-6, 1.19e-6), claims=(claim,))[0]
+    assert out.verdict == "not comparable" and "noise" in out.reason
+    assert out.figures["noise floor (AIAE change at half the physics step) [mm]"] == pytest.approx(5e-5)
+    assert "noise" in out.to_json()["margin"] or out.to_json()["margin"].startswith("none")
+    # Above the noise the order counts: mobile worse by 1e-7 m holds, better by 1e-7 m does not.
+    assert cl.evaluate(_small_circle(base, 1.2e-6, 1.3e-6, 1.2e-6, 1.3e-6), claims=(claim,))[0].verdict == "holds"
+    assert cl.evaluate(_small_circle(base, 1.3e-6, 1.2e-6, 1.3e-6, 1.2e-6), claims=(claim,))[0].verdict == "does not hold"
+
+
+def test_the_noise_floor_reruns_are_at_half_the_physics_step():
+    for c in ("fixed", "combined"):
+        spec = cl.EXTRA_RUNS[f"small-circle/{c}/fine"]
+        assert (spec.scenario, spec.controller, dict(spec.options)) == ("small-circle", c, {"substeps": 2})
+    assert {"small-circle/fixed/fine", "small-circle/combined/fine"} <= {s.key for s in cl.paper_runs(("small-circle",))}
+
+
+def test_the_workspace_claim_is_judged_on_a_clean_stop_never_on_a_divergence(platform_runs):
+    claim = _claim("large-circle/fixed-fails-at-boundary")
+    base = platform_runs["platform-force/velocity"]
+    diverged = dataclasses.replace(base, diverged=True, stop_reason="diverged: MuJoCo warned")
+    out = cl.evaluate({"large-circle/fixed": diverged}, claims=(claim,))[0]
+    assert out.verdict == "not comparable" and "diverged" in out.reason
+    stopped = dataclasses.replace(base, stop_reason="controller stopped at t = 1.5 s: SingularityError: κ 1e4")
+    out = cl.evaluate({"large-circle/fixed": stopped}, claims=(claim,))[0]
+    # Stopped at the platform-force start pose, the tool at half the arm's reach: not the boundary.
+    assert out.verdict == "does not hold" and out.to_json()["threshold"] == "WORKSPACE_BOUNDARY_REACH"
+    assert out.to_json()["flips_at"] == pytest.approx(out.figures["arm reach there [fraction of length]"])
