@@ -16,7 +16,7 @@ import math
 import os
 import time
 import traceback
-from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, field
 from multiprocessing import get_context
 from typing import TYPE_CHECKING, Any, Callable, Iterable, Mapping, Union
@@ -111,7 +111,8 @@ def run_all(
     Args:
         specs: the runs.
         workers: worker processes (1: run in this process, no pool).
-        progress: called as ``progress(key, wall_s, done, total)`` after each run.
+        progress: called as ``progress(key, wall_s, done, total)`` as each run finishes (in the
+            order they finish; the returned dicts are ordered by key whatever that order).
 
     Raises:
         ScenarioError: ``workers`` is not a positive integer, or two different specs share a key.
@@ -143,8 +144,10 @@ def run_all(
         os.environ.update({k: "1" for k in env})
         try:
             with ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn")) as pool:
-                for key, result, wall in pool.map(run_one, todo, chunksize=1):
-                    collect(key, result, wall)
+                # As they finish, not in submission order: progress then moves whenever a run
+                # ends, instead of waiting on the longest (submitted first) and then jumping.
+                for future in as_completed([pool.submit(run_one, s) for s in todo]):
+                    collect(*future.result())
         finally:
             for k, v in env.items():
                 if v is None:
