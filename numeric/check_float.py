@@ -196,7 +196,7 @@ def claim_residuals(weight: Weight, s: FloatSample) -> dict[str, tuple[Array, Ar
     sv = np.linalg.svd(N, compute_uv=False)
     rank_res = np.maximum(sv[:, n - m] / sv[:, 0], np.maximum(0.0, 1.0 - sv[:, n - m - 1]))
     rows.append(("rank_null_space", rank_res, k))
-    # Eq. 20: N_t H_t⁻¹ J_tᵀ (N_t = N I_t), H_t⁻¹J_tᵀ by Cholesky solves; X̃ = D_t⁻¹ X.
+    # Eq. 20 (dynamic consistency): N_t H_t⁻¹ J_tᵀ (N_t = N I_t), H_t⁻¹J_tᵀ by Cholesky solves; X̃ = D_t⁻¹ X.
     Ht = s.H[:, nv:, nv:]
     X = cholesky_solve(np.linalg.cholesky(Ht), _T(s.J[:, :, nv:])) / Dt[:, :, None]
     kHt = np.asarray(condition_number(H[:, nv:, nv:]))

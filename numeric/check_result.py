@@ -61,7 +61,7 @@ METHODS = ("symbolic", "exact", "float")
 
 # Which weight makes which consistency claim hold; under every other weight it fails.
 _HOLDS_ONLY_FOR = {
-    "dynamic_consistency": "selection",  # Eq. 20 under Eq. 21 (Section 3.2.2)
+    "dynamic_consistency": "selection",  # Eq. 20 (dynamic consistency) under Eq. 21 (Section 3.2.2)
     "torque_dynamic_consistency": "inertia",  # Khatib 1995: full torque control
     "subsystem_separation": "selection",  # "both subsystems are separated"
 }

@@ -9,7 +9,7 @@ with A W = W A = I: expand the residual into words and rewrite with
 
 until nothing changes. A residual that reduces to 0 holds for every matrix of those shapes
 (every state of every robot, every size). For the selection weight A = I_t B I_tᵀ with B = H_t⁻¹
-and I_vᵀ I_t = 0, which adds the rewriting I_v^T I_t → 0 and, for Eq. 20, the definition
+and I_vᵀ I_t = 0, which adds the rewriting I_v^T I_t → 0 and, for Eq. 20 (dynamic consistency), the definition
 I_t B I_tᵀ → A. rank N = n − m follows from N N = N (so rank N = tr N) and the cyclic trace
 tr(A Jᵀ K J) = tr(J A Jᵀ K) = tr I_m = m.
 
@@ -97,7 +97,7 @@ def _claims(label: str, st: dict[str, Any]) -> dict[str, sp.Expr]:
         "rank_null_space": red(_J * A * _Jt * _K) - _ONE,
     }
     if label == "selection":
-        # Eq. 20 with N_t = N I_t, H_t⁻¹ = B, J_tᵀ = I_tᵀ Jᵀ; and zero platform rows I_vᵀ J#.
+        # Eq. 20 (dynamic consistency) with N_t = N I_t, H_t⁻¹ = B, J_tᵀ = I_tᵀ Jᵀ; and zero platform rows I_vᵀ J#.
         claims["dynamic_consistency"] = red(N * _It * _B * _Itt * _Jt)
         claims["subsystem_separation"] = red(_Ivt * Jp)
     if label == "inertia":

@@ -12,7 +12,7 @@ name                              claim                                         
 ``ntw_eq_wn``                     Nᵀ W = W N (singular W: W⁻¹Nᵀ = N W⁻¹)          holds, every weight
 ``rank_null_space``               rank N = n − m                                  holds, every weight
 ``skew_hdot_2c``                  Ḣ − 2C skew-symmetric                           holds (weight none)
-``dynamic_consistency``           N_t H_t⁻¹ J_tᵀ = 0 (Eq. 20)                      holds for selection only
+``dynamic_consistency``           N_t H_t⁻¹ J_tᵀ = 0 (Eq. 20, dyn. consistency)    holds for selection only
 ``torque_dynamic_consistency``    J H⁻¹ Nᵀ = 0 (Khatib, full torque control)      holds for inertia only
 ``subsystem_separation``          J# has zero platform rows                       holds for selection only
 ``scaled_weight_spd``             W(k) ≻ 0 ⇔ k > λ_max(H_t⁻¹H_tvH_v⁻¹H_vt)        holds

@@ -3,12 +3,12 @@
 Yes wherever the arm alone has full task rank (rank J_t = m): every consistent weight gives the J#
 of Eq. 21 (proof ``consistent_weights_family``), whose platform rows are zero. No in general: at a
 configuration where the arm is singular but the robot is not (the stretched arm), a positive
-definite weight exists that satisfies Eq. 20 and still moves the platform from the task.
+definite weight exists that satisfies Eq. 20 (dynamic consistency) and still moves the platform from the task.
 
 The construction at the stretched arm: J_t has rank 1, its columns all along d; u ⊥ d is the task
 direction the arm cannot move (K = ker J_tᵀ = span u). Pick a with J_v a = u and
 W⁻¹ = diag(a aᵀ, H_t⁻¹) + Z Zᵀ (Z a basis of ker J). Then J W⁻¹ Jᵀ = u uᵀ + M_t is invertible,
-W⁻¹ Jᵀ = [a uᵀ; H_t⁻¹ J_tᵀ], and (J W⁻¹ Jᵀ)⁻¹ M_t is the projector onto K^⊥, so J# M_t = B: Eq. 20
+W⁻¹ Jᵀ = [a uᵀ; H_t⁻¹ J_tᵀ], and (J W⁻¹ Jᵀ)⁻¹ M_t is the projector onto K^⊥, so J# M_t = B: Eq. 20 (dynamic consistency)
 holds, while the platform rows of J# are a uᵀ (J W⁻¹ Jᵀ)⁻¹ ≠ 0.
 """
 
@@ -24,7 +24,7 @@ from .eq20_21_selection_weight import consistency_residual
 from .exact import RationalState
 
 _CORRECTION = (
-    "every weight satisfying Eq. 20 separates the subsystems wherever rank J_t = m (the set where Eq. 21 is "
+    "every weight satisfying Eq. 20 (dynamic consistency) separates the subsystems wherever rank J_t = m (the set where Eq. 21 is "
     "defined); at configurations where the arm alone is singular (rank J_t < m = rank J) consistent weights exist "
     "that move the platform along the task directions the arm cannot reach"
 )
@@ -63,7 +63,7 @@ def _body(rec: Recorder, ctx: Context) -> None:
     rec.claim("the weight W⁻¹ = diag(a aᵀ, H_t⁻¹) + Z Zᵀ (J_v a = u ⊥ range J_t) is invertible, W is positive "
               "definite, and J W⁻¹ Jᵀ is invertible", det(A) != 0 and is_positive_definite(inv(A))
               and det(r.J * A * r.J.T) != 0, "exact determinants and Sylvester's criterion")
-    rec.zero("it satisfies Eq. 20 exactly: N_t H_t⁻¹ J_tᵀ = 0", consistency_residual(r.J, A, r.H, r.nv),
+    rec.zero("it satisfies Eq. 20 (dynamic consistency) exactly: N_t H_t⁻¹ J_tᵀ = 0", consistency_residual(r.J, A, r.H, r.nv),
              "exact rational arithmetic")
     rec.zero("does it separate the subsystems (J# with zero platform rows)?", generalized_inverse(r.J, A)[: r.nv, :],
              "exact rational arithmetic: the platform rows are a uᵀ (J W⁻¹ Jᵀ)⁻¹ ≠ 0", kind="scope",
@@ -78,7 +78,7 @@ def _body(rec: Recorder, ctx: Context) -> None:
              "exception is a measure-zero set, but it is the one Section 5.1.1 worries about (the arm stretched). "
              "There a consistent controller may let the platform carry the task exactly along the direction the "
              "stretched arm cannot move; end-effector forces still cause no null-space acceleration.")
-    rec.note("In general (any rank of J_t): Eq. 20 ⟺ J# M_t = B, which fixes J# on range J_t to B M_t⁺ (zero "
+    rec.note("In general (any rank of J_t): Eq. 20 (dynamic consistency) ⟺ J# M_t = B, which fixes J# on range J_t to B M_t⁺ (zero "
              "platform rows) and leaves J# free on ker J_tᵀ, where J J# = I forces the platform to move. So the "
              "consistent J# separate the subsystems exactly when rank J_t = m.")
 
@@ -86,7 +86,7 @@ def _body(rec: Recorder, ctx: Context) -> None:
 PROOF = Proof(
     name="consistent_weights_separate_subsystems",
     statement=(
-        "Every weight W (or singular W⁻¹) that satisfies Eq. 20 in the combined system separates the subsystems: "
+        "Every weight W (or singular W⁻¹) that satisfies Eq. 20 (dynamic consistency) in the combined system separates the subsystems: "
         "its J# has zero platform rows."
     ),
     assumptions=("H symmetric positive definite", "J W⁻¹ Jᵀ invertible", "rank J = m"),

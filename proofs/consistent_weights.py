@@ -1,9 +1,9 @@
-"""Beyond the paper: every weight that makes the combined system dynamically consistent (Eq. 20).
+"""Beyond the paper: every weight that makes the combined system dynamically consistent (Eq. 20 (dynamic consistency)).
 
 With B = I_t H_t⁻¹ J_tᵀ, M_t = J_t H_t⁻¹ J_tᵀ = J B (invertible when rank J_t = m) and any inverse
 weight A = W⁻¹ (symmetric positive semidefinite, J A Jᵀ invertible):
 
-1. N B = B − J# M_t for every A, so Eq. 20 (N B = 0) holds ⟺ J# = B M_t⁻¹, the J# of Eq. 21.
+1. N B = B − J# M_t for every A, so Eq. 20 (dynamic consistency), N B = 0, holds ⟺ J# = B M_t⁻¹, the J# of Eq. 21.
 2. J# = B M_t⁻¹ ⟺ A Jᵀ = B C for an invertible C.
 3. With T = [B | Z], Z a basis of ker J (T is invertible because J T = [M_t | 0]), every symmetric
    A is T G Tᵀ and A Jᵀ = T [G₁₁ M_t; G₂₁ M_t]; so A Jᵀ = B C ⟺ G₂₁ = 0, G₁₁ invertible.
@@ -45,7 +45,7 @@ def _body(rec: Recorder, ctx: Context) -> None:
     B, M_t = _blocks(J, H, nv)
     Jp = generalized_inverse(J, A)
     N = null_space_projector(J, Jp)
-    rec.zero(f"1. for EVERY inverse weight A: N_t H_t⁻¹ J_tᵀ = N B = B − J# M_t, so Eq. 20 ⟺ J# = B M_t⁻¹, {dims}",
+    rec.zero(f"1. for EVERY inverse weight A: N_t H_t⁻¹ J_tᵀ = N B = B − J# M_t, so Eq. 20 (dynamic consistency) ⟺ J# = B M_t⁻¹, {dims}",
              N * B - (B - Jp * M_t), "polynomial identity")
     J_sel = generalized_inverse(J, selection_weight_inverse(H, nv))
     rec.zero("   and B M_t⁻¹ is exactly the J# of Eq. 21", J_sel - B * M_t.inv(), "polynomial identity")
@@ -66,7 +66,7 @@ def _body(rec: Recorder, ctx: Context) -> None:
 
     G, P = g["G"], g["P"]
     A_fam = dynamically_consistent_weight_inverse(H, J, nv, G, P)
-    rec.zero(f"4. every member W⁻¹ = B G Bᵀ + N_s P N_sᵀ (generic symmetric G, P) satisfies Eq. 20, {dims}",
+    rec.zero(f"4. every member W⁻¹ = B G Bᵀ + N_s P N_sᵀ (generic symmetric G, P) satisfies Eq. 20 (dynamic consistency), {dims}",
              consistency_residual(J, A_fam, H, nv), "polynomial identity")
     rec.zero("   and gives the J# of Eq. 21", generalized_inverse(J, A_fam) - J_sel, "polynomial identity")
     S = selection_weight_inverse(H, nv)
@@ -87,7 +87,7 @@ def _body(rec: Recorder, ctx: Context) -> None:
         rec.claim(f"robot {ctx.robot_name!r}: a member with rational G ≻ 0, P ≻ 0 is invertible and W = A⁻¹ is "
                   f"positive definite at {state.describe()}", Wr is not None and is_positive_definite(Wr),
                   "exact determinant and Sylvester's criterion")
-        rec.zero("   its W satisfies Eq. 20 exactly and gives the J# of Eq. 21",
+        rec.zero("   its W satisfies Eq. 20 (dynamic consistency) exactly and gives the J# of Eq. 21",
                  sp.Matrix.vstack(consistency_residual(r.J, Ar, r.H, r.nv),
                                   generalized_inverse(r.J, Ar) - generalized_inverse(r.J, selection_weight_inverse(r.H, r.nv))),
                  "exact rational arithmetic")
@@ -95,7 +95,7 @@ def _body(rec: Recorder, ctx: Context) -> None:
         Zr = sp.Matrix.hstack(*r.J.nullspace())
         E = sp.Matrix(r.m, Zr.shape[1], lambda i, j: q(1, 50 + i + j))
         Ax = Ar + Br * E * Zr.T + Zr * E.T * Br.T  # G₂₁ ≠ 0
-        rec.nonzero("   a weight outside the family (cross term G₂₁ ≠ 0, still positive definite) violates Eq. 20",
+        rec.nonzero("   a weight outside the family (cross term G₂₁ ≠ 0, still positive definite) violates Eq. 20 (dynamic consistency)",
                     consistency_residual(r.J, Ax, r.H, r.nv) if is_positive_definite(Ax) else sp.zeros(1),
                     "exact rational arithmetic, Sylvester on the perturbed W⁻¹")
 
@@ -111,7 +111,7 @@ def _body(rec: Recorder, ctx: Context) -> None:
 PROOF = Proof(
     name="consistent_weights_family",
     statement=(
-        "When rank J_t = m, a symmetric positive semidefinite W⁻¹ (J W⁻¹ Jᵀ invertible) satisfies Eq. 20 exactly "
+        "When rank J_t = m, a symmetric positive semidefinite W⁻¹ (J W⁻¹ Jᵀ invertible) satisfies Eq. 20 (dynamic consistency) exactly "
         "when W⁻¹ = B G Bᵀ + N_s P N_sᵀ, B = I_t H_t⁻¹ J_tᵀ, G ≻ 0, P ⪰ 0, N_s the projector of Eq. 21; all of "
         "them give J# = I_t H_t⁻¹ J_tᵀ (J_t H_t⁻¹ J_tᵀ)⁻¹, and infinitely many are invertible (P ≻ 0)."
     ),

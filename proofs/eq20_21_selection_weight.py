@@ -1,4 +1,4 @@
-"""Eq. 20 under Eq. 21: the selection weight makes the combined system dynamically consistent."""
+"""Eq. 20 (dynamic consistency) under Eq. 21: the selection weight makes the combined system dynamically consistent."""
 
 from __future__ import annotations
 
@@ -14,7 +14,7 @@ from .exact import RationalState
 
 
 def consistency_residual(J: Any, A: Any, H: Any, nv: int) -> Any:
-    """N_t H_t⁻¹ J_tᵀ (Eq. 20) for the inverse weight A = W⁻¹."""
+    """N_t H_t⁻¹ J_tᵀ (Eq. 20, dynamic consistency) for the inverse weight A = W⁻¹."""
     N = null_space_projector(J, generalized_inverse(J, A))
     return N[:, nv:] * inv(H[nv:, nv:]) * J[:, nv:].T
 
@@ -36,13 +36,13 @@ def _body(rec: Recorder, ctx: Context) -> None:
         J_t = J[:, nv:]
         rec.zero(f"under Eq. 21, J# = I_t H_t⁻¹ J_tᵀ (J_t H_t⁻¹ J_tᵀ)⁻¹, generic (n_v, n_t, m) = ({nv}, {nt}, {m})",
                  Jp - I_t * H_t_inv * J_t.T * (J_t * H_t_inv * J_t.T).inv(), "polynomial identity")
-        rec.zero(f"Eq. 20: N_t H_t⁻¹ J_tᵀ = 0 under Eq. 21, generic H (symmetric) and J, (n_v, n_t, m) = "
+        rec.zero(f"Eq. 20 (dynamic consistency): N_t H_t⁻¹ J_tᵀ = 0 under Eq. 21, generic H (symmetric) and J, (n_v, n_t, m) = "
                  f"({nv}, {nt}, {m})", consistency_residual(J, S, H, nv),
                  "polynomial identity after clearing det H_t · det(J_t H_t⁻¹ J_tᵀ)")
 
     r0 = robot_at(ctx.robot, standard_states(ctx.robot, 1)[0])
     if r0.nt < r0.m:
-        rec.skip("Eq. 20 under Eq. 21 on the robot", f"n_t = {r0.nt} < m = {r0.m}: J_t never has full row rank, "
+        rec.skip("Eq. 20 (dynamic consistency) under Eq. 21 on the robot", f"n_t = {r0.nt} < m = {r0.m}: J_t never has full row rank, "
                  "so the selection weight of Eq. 21 is undefined for this robot")
         return
     for state in standard_states(ctx.robot, 3):
@@ -67,10 +67,10 @@ def _body(rec: Recorder, ctx: Context) -> None:
 
 
 PROOF = Proof(
-    name="eq20_under_eq21_selection_weight",
+    name="eq20_dynamic_consistency_under_eq21_selection_weight",
     statement=(
         "With W⁻¹ = I_t H_t⁻¹ I_tᵀ (Eq. 21), J_t = J I_t and N_t = N I_t, the dynamic-consistency condition "
-        "N_t H_t⁻¹ J_tᵀ = 0 (Eq. 20) holds."
+        "N_t H_t⁻¹ J_tᵀ = 0 (Eq. 20, dynamic consistency) holds."
     ),
     assumptions=("H symmetric positive definite", "rank J_t = m (so J_t H_t⁻¹ J_tᵀ is invertible)"),
     expected_verdict="holds",

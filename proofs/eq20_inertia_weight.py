@@ -1,4 +1,4 @@
-"""Eq. 20 fails under the inertia weight W = H in the combined system: an exact counterexample."""
+"""Eq. 20 (dynamic consistency) fails under the inertia weight W = H in the combined system: an exact counterexample."""
 
 from __future__ import annotations
 
@@ -40,7 +40,7 @@ def _body(rec: Recorder, ctx: Context) -> None:
 
 
 PROOF = Proof(
-    name="eq20_fails_under_inertia_weight",
+    name="eq20_dynamic_consistency_fails_under_inertia_weight",
     statement=(
         "With the inertia weight W = H, the combined system is not dynamically consistent: N_t H_t⁻¹ J_tᵀ ≠ 0 "
         "(Sections 3.2.2 and 5.1.1)."

@@ -84,7 +84,7 @@ def max_error_between(result: "SimResult", t0: float, t1: float) -> float:
 
 
 def aiae_between(result: "SimResult", t0: float, t1: float) -> float:
-    """Eq. 20 over [t0, t1] from the recorded samples (rectangle rule, as :func:`sim.metrics.aiae`)."""
+    """Eq. 20 (AIAE) over [t0, t1] from the recorded samples (rectangle rule, as :func:`sim.metrics.aiae`)."""
     from .metrics import aiae
 
     mask = _window(result, t0, t1)
@@ -102,7 +102,7 @@ def contact_episodes(result: "SimResult") -> list[tuple[float, float]]:
 
 
 def consistency_residual(model: Any, weight_name: str, q: Array, k: float = 10.0) -> float:
-    """The dynamic-consistency residual of combined control at q, Eq. 20 of Section 3.2.2.
+    """The residual of Eq. 20 (dynamic consistency) of Section 3.2.2 for combined control at q.
 
     .. math:: \\rho = \\frac{\\|N_t H_t^{-1} J_t^T\\|}{\\|H_t^{-1} J_t^T\\|}
 

@@ -1,4 +1,4 @@
-"""What a run is judged by: AIAE (Eq. 20), errors, forces, motion, and the null-space Lyapunov function.
+"""What a run is judged by: the AIAE of Eq. 20 (AIAE), errors, forces, motion, and the null-space Lyapunov function.
 
 The runner accumulates the integrals at every control step (AIAE, platform travel, the largest
 error and force); the functions here compute the same quantities from sampled series, for
@@ -31,7 +31,7 @@ class Metrics:
 
     Attributes:
         duration_s: simulated time reached.
-        aiae_m: average integral absolute error, Eq. 20: (1/t_f) ∫ ‖e‖ dt.
+        aiae_m: average integral absolute error, Eq. 20 (AIAE): (1/t_f) ∫ ‖e‖ dt.
         max_error_m, final_error_m: largest and last ‖e‖.
         max_force_n: largest environment force on the robot (wall + arm contacts).
         max_wall_force_n, max_contact_force_n: the two parts' largest values.
@@ -70,7 +70,7 @@ class Metrics:
 
 
 def aiae(t: Array, e: Array) -> float:
-    """Eq. 20 from samples: (1/t_f) ∫₀^{t_f} ‖e‖ dt by the rectangle rule on the samples' steps.
+    """Eq. 20 (AIAE) from samples: (1/t_f) ∫₀^{t_f} ‖e‖ dt by the rectangle rule on the samples' steps.
 
     .. math:: AIAE = \\frac{1}{t_f}\\int_0^{t_f}\\sqrt{e_x^2 + e_y^2}\\,dt
 

@@ -152,7 +152,7 @@ def null_space_projector_derivative(J: Matrix, Jdot: Matrix, W_inv: Matrix, W_in
 
 
 def dynamically_consistent_weight_inverse(H: Matrix, J: Matrix, nv: int, G: Matrix, P: Matrix) -> Matrix:
-    """A member of the family of inverse weights that satisfy Eq. 20 (beyond the paper).
+    """A member of the family of inverse weights that satisfy Eq. 20 (dynamic consistency), beyond the paper.
 
     With :math:`B = I_t H_t^{-1} J_t^T`, :math:`M_t = J_t H_t^{-1} J_t^T` (invertible: rank J_t = m)
     and :math:`N_s = I - B M_t^{-1} J` (the projector of the selection weight, Eq. 21),
@@ -161,7 +161,7 @@ def dynamically_consistent_weight_inverse(H: Matrix, J: Matrix, nv: int, G: Matr
 
     Every such W⁻¹ satisfies :math:`N_t H_t^{-1} J_t^T = 0` and gives the same generalized inverse
     :math:`J^\\# = B M_t^{-1}` as Eq. 21; conversely every symmetric positive semidefinite W⁻¹ that
-    satisfies Eq. 20 has this form (proof ``consistent_weights_family``). W⁻¹ is invertible, so a
+    satisfies Eq. 20 (dynamic consistency) has this form (proof ``consistent_weights_family``). W⁻¹ is invertible, so a
     genuine positive definite W exists, when P is positive definite on ker J.
 
     Args:

@@ -140,7 +140,7 @@ def test_rewriting_proves_the_identities_and_cannot_prove_false_claims():
     assert nc_reduce(_J * N, rules) == 0
     assert nc_reduce(N * N - 1, rules) != 0  # N is not the identity
     assert nc_reduce(_Jt * N, rules) != 0  # Jᵀ is not annihilated
-    assert nc_reduce(N * _Jt, rules) != 0  # only N A Jᵀ = 0, not N Jᵀ (Eq. 20 needs the weight)
+    assert nc_reduce(N * _Jt, rules) != 0  # only N A Jᵀ = 0, not N Jᵀ (Eq. 20 (dynamic consistency) needs the weight)
     assert nc_reduce(_J * (1 - _Jt * _K * _J), rules) != 0  # a J# missing its weight
 
 

@@ -14,6 +14,6 @@ def test_notebook_02_null_space_runs_and_its_identities_hold():
 
 def test_notebook_03_dynamic_consistency_runs_and_shows_each_verdict():
     text = printed_text(run_notebook("03_dynamic_consistency.ipynb"))
-    assert "Eq. 20 under the selection weight: exact residual 0 (holds)" in text
-    assert "Eq. 20 under the inertia   weight: exact residual" in text and "(fails)" in text
+    assert "Eq. 20 (dynamic consistency) under the selection weight: exact residual 0 (holds)" in text
+    assert "Eq. 20 (dynamic consistency) under the inertia   weight: exact residual" in text and "(fails)" in text
     assert "so k = 10 is safe" in text
