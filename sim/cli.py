@@ -16,7 +16,7 @@ from symbolic.errors import CombinedControlError
 
 __all__ = ["main", "COMMANDS"]
 
-COMMANDS = ("derive", "verify", "simulate", "reproduce", "bench")
+COMMANDS = ("derive", "verify", "simulate", "reproduce", "sweep", "bench")
 
 
 def _parser() -> argparse.ArgumentParser:
