@@ -194,7 +194,8 @@ class GeneratedDriver:
 
     Inputs (``numeric.controller_codegen.combined_law_functions``): q, q̇, q̇_c (n each), r, ṙ,
     r̈ (m), φ̇, φ̈ (n), K_p, K_d (m × m), K_n (n × n), params = [k, T, measured_C, resync];
-    outputs include τ, the next q̇_c (n each), e and x (m). The offsets are read from the
+    outputs include τ, the next q̇_c (n each), e, x (m) and κ(J W⁻¹ Jᵀ), which every step checks
+    against ``max_condition`` as the NumPy controllers do. The offsets are read from the
     library (:func:`_casadi_layout`). Combined control (Eq. 10) sends the updated
     q̇_vc = next q̇_c[:nv] to the servo and τ[nv:] to the arm and keeps next q̇_c as its
     integrator; torque control (Eq. 24) passes the measured q̇ as q̇_c with measured_C = 1 and
@@ -202,13 +203,14 @@ class GeneratedDriver:
     """
 
     def __init__(self, spec: Any, controller: str, weight: str, gains: Gains, period: float, k: float,
-                 coriolis_velocity: str = "commanded", resync: bool = False) -> None:
+                 coriolis_velocity: str = "commanded", resync: bool = False, max_condition: float = MAX_CONDITION) -> None:
         from numeric.controller_codegen import combined_law_library
 
         if controller not in ("combined", "torque"):
             raise StateError(f"the generated law drives the combined or torque controller, not {controller!r}")
         n, m = spec.n, spec.m
         self.controller, self.n, self.m = controller, n, m
+        self.max_condition = float(max_condition)
         lib = combined_law_library(spec, weight)
         self._lib = lib  # keep the library loaded while the function pointer lives
         self.fn = lib.cc_step
@@ -251,9 +253,9 @@ class GeneratedDriver:
         self.dqc_in[:] = dq
 
     def singular(self, kappa: float) -> SingularityError:
-        """numeric.projectors' policy: κ(J W⁻¹ Jᵀ) above MAX_CONDITION (or not positive) is singular."""
+        """numeric.projectors' policy: κ(J W⁻¹ Jᵀ) above ``max_condition`` (or not positive) is singular."""
         return SingularityError(
-            f"J W⁻¹ Jᵀ has condition number {kappa if kappa > 0 else math.inf:.3g}, above the limit {MAX_CONDITION:.3g}: "
+            f"J W⁻¹ Jᵀ has condition number {kappa if kappa > 0 else math.inf:.3g}, above the limit {self.max_condition:.3g}: "
             f"J is (nearly) singular at q = {self.q_in.tolist()}",
             condition_number=float(kappa) if kappa > 0 else math.inf,
         )
@@ -278,7 +280,7 @@ def generated_loop(plant: Plant, drv: GeneratedDriver, REF: Array, steps: int, r
     torque_mode = drv.controller == "torque"
     pv = tau[:nv] if torque_mode else dqc_next[:nv]
     tau_t = tau[nv:]
-    outbuf, kappa_at, max_kappa = drv.outbuf, drv.kappa_at, MAX_CONDITION
+    outbuf, kappa_at, max_kappa = drv.outbuf, drv.kappa_at, drv.max_condition
     zero_v = np.zeros(nv)
     actuation = plant.data.qfrc_actuator
     track = bool(plant.walls or plant.obstacles)

@@ -23,13 +23,16 @@ describe the state the next command is computed from. World forces are computed 
 state and held over the period. Divergence (any MuJoCo warning: NaN or huge q, q̇, q̈ or a bad
 control; or time that did not advance) raises :class:`DivergenceError` from the step in which it
 happened, with the state; MuJoCo's own automatic reset is disabled so that state is not lost.
+Within :meth:`Plant.capturing_warnings` MuJoCo's warning text goes into :attr:`Plant.messages`
+(for the run's result) instead of onto the terminal.
 """
 
 from __future__ import annotations
 
 import math
+from contextlib import contextmanager
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Callable, Sequence
+from typing import TYPE_CHECKING, Callable, Iterator, Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -49,6 +52,8 @@ __all__ = ["ARM_MODES", "PLATFORM_MODES", "Plant"]
 
 PLATFORM_MODES = ("velocity", "torque")
 ARM_MODES = ("torque", "velocity")
+#: Warning messages a plant keeps (a diverging step gives three or four; the rest would repeat them).
+MAX_MESSAGES = 50
 Array = NDArray[np.float64]
 
 
@@ -167,6 +172,7 @@ class Plant:
             mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, o.name) for o in self.obstacles if o.collides_with_arm
         )
         self._warnings = memoryview(data.warning.number)
+        self.messages: list[str] = []
         self._path = CommandPath(servo, spec, control_rate_hz) if platform == "velocity" else None
         self.reset(q_init)
 
@@ -220,6 +226,7 @@ class Plant:
         self.wall_force = np.zeros(2)
         self.wall_force_magnitude = 0.0
         self.contact_force = 0.0
+        self.messages = []
         self._step1(self.model, self.data)
         self.t = 0.0
 
@@ -245,6 +252,26 @@ class Plant:
     def warnings(self) -> dict[str, int]:
         """MuJoCo warnings since the last reset, by name (empty in a healthy run)."""
         return mjcf.warning_counts(self.data)
+
+    def _keep_message(self, message: str) -> None:
+        if len(self.messages) < MAX_MESSAGES:
+            self.messages.append(str(message))
+
+    @contextmanager
+    def capturing_warnings(self) -> Iterator[list[str]]:
+        """MuJoCo's warning text goes into :attr:`messages` (yielded) rather than onto the terminal.
+
+        MuJoCo's warning handler is process-wide (``mju_user_warning``), so it is installed only
+        for the ``with`` block and the previous one restored after it; the counts stay in
+        :meth:`warnings` either way.
+        """
+        mj = self._mj
+        previous = mj.get_mju_user_warning()
+        mj.set_mju_user_warning(self._keep_message)
+        try:
+            yield self.messages
+        finally:
+            mj.set_mju_user_warning(previous)
 
     def sonar_ranges(self, rng: np.random.Generator | None = None) -> Array:
         """One sonar sweep from the current platform pose (see :meth:`SonarRing.measure`)."""

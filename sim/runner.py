@@ -16,8 +16,11 @@ and for the null-space Lyapunov function, which :mod:`sim.metrics` evaluates aft
 
 A run that diverges (:class:`DivergenceError` from the plant) or whose controller gives up
 (:class:`SingularityError`: the Jacobian lost rank, as a fixed arm at its workspace boundary
-does) stops there; the result says so (``diverged``, ``stop_reason``) with metrics up to that
-time, and ``raise_on_divergence=True`` re-raises instead.
+does) stops there; the result says so (``diverged``, ``stop_reason``) with metrics and time
+series up to that time, and ``raise_on_divergence=True`` re-raises instead. By default every
+controller, the generated law included, stops at :data:`RUN_MAX_CONDITION`, so a run that
+reaches a singularity ends cleanly there rather than diverging after it. MuJoCo's warning text
+is caught into ``SimResult.warning_messages``, not printed.
 """
 
 from __future__ import annotations
@@ -43,9 +46,27 @@ from .reference import reference_trajectory
 from .servo import VelocityServo
 from .scenarios import Scenario, apply_options, check_controller, get_scenario, initial_configuration
 
-__all__ = ["RUN_OPTIONS", "SimResult", "arm_servo_for", "build_plant", "run_scenario"]
+__all__ = ["RUN_MAX_CONDITION", "RUN_OPTIONS", "SimResult", "arm_servo_for", "build_plant", "run_scenario"]
 
 Array = NDArray[np.float64]
+
+#: The default singularity stop of a run: κ(J W⁻¹ Jᵀ) of the controller's own law above this ends it.
+#:
+#: Why this value. κ(J W⁻¹ Jᵀ) = (σ_max/σ_min)² of J W^-1/2, so at κ = 10⁴ the hardest task
+#: direction costs √κ = 100 times the joint motion (in the weight's metric) of the easiest: an
+#: inverse condition number (Salisbury and Craig's dexterity) of 1 %, where a configuration has
+#: stopped being usable for the task rather than for the arithmetic (numeric.projectors'
+#: 1/√ε ≈ 6.7·10⁷ only guards the digits of J#). Near a planar arm's boundary κ grows as
+#: 1/(L − reach): on the paper's arm κ (1 − reach/L) ≈ 6, so 10⁴ is the tool ~0.6 mm from full
+#: stretch. There (t = 12.98 s) the fixed arm of the large circle has torques ~450 times those of
+#: a second earlier and 10 ms later the circle leaves its reach; without the stop the arm folds
+#: through the singularity, κ falls back below 50 and the torques pass 10⁵ N m before MuJoCo gives
+#: up at 13.02 s, so the 1/√ε limit never fires. Measured along the runs of every paper scenario
+#: and controller, the healthy ones stay below 10³ (the largest, 949, is combined control's on the
+#: large circle and at the wall, whose arm stretches ahead of the platform while J keeps full
+#: rank), so the stop is met only where a law is singular. A run's ``max_condition`` overrides it
+#: (e.g. the projectors' 1/√ε to follow a singular approach further).
+RUN_MAX_CONDITION = 1e4
 
 #: Options of the run itself (the rest go to :func:`sim.scenarios.apply_options`).
 RUN_OPTIONS = ("mass_scale", "backend", "resync", "damping", "max_condition", "record_hz", "q0", "raise_on_divergence")
@@ -66,7 +87,8 @@ class SimResult:
         applied over the period before each sample (servo forces included); dphi: (K, n) the
         null-space velocity asked for; v: (K,) the null-space Lyapunov function ½ ė_nᵀ W ė_n.
         diverged: the plant diverged; stop_reason: why the run ended early (None: it did not).
-        warnings: MuJoCo warnings by name (empty in a healthy run).
+        warnings: MuJoCo warnings by name (empty in a healthy run); warning_messages: their text, as
+        MuJoCo wrote it (caught, not printed).
         wall_s: wall-clock time of the loop; realtime_factor: simulated seconds per wall second.
         circle_centre: the reference circle's centre (None for point references).
         walls, obstacles, forces: the world the run had, placed (for plots and reports).
@@ -101,6 +123,8 @@ class SimResult:
     walls: tuple[Wall, ...] = ()
     obstacles: tuple[Obstacle, ...] = ()
     forces: tuple[ExternalForce, ...] = ()
+    warning_messages: list[str] = field(default_factory=list)
+    max_condition: float = RUN_MAX_CONDITION
 
     def to_json(self) -> dict[str, Any]:
         """The ``simulate --json`` object: the contract fields first, then the extra ones."""
@@ -138,6 +162,8 @@ class SimResult:
             "seed": sc.seed,
             "backend": self.backend,
             "warnings": self.warnings,
+            "warning_messages": self.warning_messages,
+            "max_condition": self.max_condition,
             "plausibility": self.plausibility,
         })
         if self.controller == "velocity":
@@ -225,11 +251,7 @@ def _controller_options(scenario: Scenario, controller: str, run: dict[str, Any]
         opts["k"] = scenario.k
     if run.get("damping") is not None:
         opts["damping"] = run["damping"]
-    if run.get("max_condition") is not None:
-        limit = run["max_condition"]
-        if not (isinstance(limit, (int, float)) and math.isfinite(limit) and limit > 1):
-            raise ScenarioError(f"max_condition must be a finite number > 1 (a condition number), got {limit!r}")
-        opts["max_condition"] = float(limit)
+    opts["max_condition"] = _max_condition(run)
     if controller in ("combined", "velocity"):
         opts["period"] = 1.0 / scenario.rate_hz
     if controller == "velocity" and scenario.velocity_loop_hz is not None:
@@ -243,6 +265,16 @@ def _controller_options(scenario: Scenario, controller: str, run: dict[str, Any]
     return opts
 
 
+def _max_condition(run: dict[str, Any]) -> float:
+    """The run's singularity stop: its ``max_condition`` (a finite number > 1) or RUN_MAX_CONDITION."""
+    limit = run.get("max_condition")
+    if limit is None:
+        return RUN_MAX_CONDITION
+    if isinstance(limit, bool) or not (isinstance(limit, (int, float)) and math.isfinite(limit) and limit > 1):
+        raise ScenarioError(f"max_condition must be a finite number > 1 (a condition number), got {limit!r}")
+    return float(limit)
+
+
 # ----------------------------------------------------------------------------- running
 def _use_generated(controller: str, scenario: Scenario, run: dict[str, Any]) -> bool:
     from numeric import build
@@ -252,12 +284,11 @@ def _use_generated(controller: str, scenario: Scenario, run: dict[str, Any]) -> 
     if backend not in ("auto", "generated", "numpy"):
         raise ScenarioError(f"backend {backend!r} is not one of auto, generated, numpy")
     possible = (controller in ("combined", "torque") and scenario.weight in GENERATED_WEIGHTS
-                and run.get("damping") is None and run.get("max_condition") is None
-                and build.find_compiler() is not None)
+                and run.get("damping") is None and build.find_compiler() is not None)
     if backend == "generated" and not possible:
         raise ScenarioError(
             f"backend 'generated' needs the combined or torque controller, a weight in {GENERATED_WEIGHTS}, "
-            f"no damping, the default max_condition and a C compiler; got controller {controller!r}, weight {scenario.weight!r}"
+            f"no damping and a C compiler; got controller {controller!r}, weight {scenario.weight!r}"
         )
     return possible and backend != "numpy"
 
@@ -283,9 +314,11 @@ def run_scenario(scenario: "str | Scenario", controller: str, robot: "str | Robo
             model mismatch), ``backend`` (``auto``/``generated``/``numpy`` for torque and
             combined control), ``coriolis_velocity``, ``resync`` (combined control), ``damping``
             (damped J#), ``max_condition`` (stop with SingularityError above this condition number
-            of J W⁻¹ Jᵀ, e.g. 1e5 to stop the fixed arm at its workspace boundary as the paper's
-            does, rather than follow it until the torques diverge), ``record_hz`` (time-series rate; default every step for runs of up to
-            10,000 steps, else 200 Hz), ``q0`` (initial configuration), ``raise_on_divergence``.
+            of J W⁻¹ Jᵀ; default :data:`RUN_MAX_CONDITION`, which stops the fixed arm at its
+            workspace boundary as the paper's does rather than let it follow the circle until
+            the torques diverge), ``record_hz`` (time-series rate;
+            default every step for runs of up to 10,000 steps, else 200 Hz), ``q0`` (initial
+            configuration), ``raise_on_divergence``.
 
     Returns:
         A :class:`SimResult`.
@@ -322,14 +355,16 @@ def run_scenario(scenario: "str | Scenario", controller: str, robot: "str | Robo
     rep = Repulsion(sc, plant, np.random.default_rng(sc.seed))
     generated = _use_generated(controller, sc, run)
 
+    max_condition = _max_condition(run)
     t_wall = time.perf_counter()
-    if generated:
-        drv = GeneratedDriver(model.spec, controller, sc.weight, ctrl.law.gains, dt, sc.k,
-                              sc.coriolis_velocity, bool(run.get("resync")))
-        drv.reset(plant.dq)
-        out = generated_loop(plant, drv, np.ascontiguousarray(np.hstack([R, dR, ddR])), steps, rec, rep)
-    else:
-        out = generic_loop(plant, ctrl, R, dR, ddR, steps, rec, rep)
+    with plant.capturing_warnings():
+        if generated:
+            drv = GeneratedDriver(model.spec, controller, sc.weight, ctrl.law.gains, dt, sc.k,
+                                  sc.coriolis_velocity, bool(run.get("resync")), max_condition)
+            drv.reset(plant.dq)
+            out = generated_loop(plant, drv, np.ascontiguousarray(np.hstack([R, dR, ddR])), steps, rec, rep)
+        else:
+            out = generic_loop(plant, ctrl, R, dR, ddR, steps, rec, rep)
     wall_s = time.perf_counter() - t_wall
     if out.diverged and run.get("raise_on_divergence"):
         raise out.error  # type: ignore[misc]
@@ -378,4 +413,5 @@ def run_scenario(scenario: "str | Scenario", controller: str, robot: "str | Robo
         wall_s=wall_s, realtime_factor=sim_s / wall_s if wall_s > 0 else math.inf,
         backend="generated" if generated else "numpy", circle_centre=centre, plausibility=sc.plausibility(),
         walls=plant.walls, obstacles=plant.obstacles, forces=plant.forces,
+        warning_messages=list(plant.messages), max_condition=max_condition,
     )

@@ -242,3 +242,17 @@ def test_bad_plant_arguments_name_the_value_and_what_is_valid(kwargs: dict, matc
 def test_bad_servo_values_are_refused(field: str, value: float) -> None:
     with pytest.raises(ScenarioError, match=field):
         VelocityServo(**{field: value})
+
+
+def test_mujoco_warnings_are_kept_by_the_plant_not_printed(capfd: pytest.CaptureFixture[str]) -> None:
+    plant = Plant(PAPER, platform="torque", q0=Q0)
+    before = mujoco.get_mju_user_warning()
+    with plant.capturing_warnings() as messages:
+        with pytest.raises(DivergenceError, match="MuJoCo warned"):
+            plant.step(ZERO3, np.array([np.nan, 0.0, 0.0, 0.0]))
+    out, err = capfd.readouterr()
+    assert "Nan, Inf or huge value" not in out + err
+    assert messages and all("Nan, Inf or huge value" in m for m in messages)
+    assert mujoco.get_mju_user_warning() is before  # the process-wide handler is restored
+    plant.reset(Q0)
+    assert plant.messages == []

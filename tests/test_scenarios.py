@@ -247,3 +247,47 @@ def test_every_scenario_runs_to_its_end_with_each_of_its_controllers(name: str) 
             continue
         assert not result.diverged, (controller, result.stop_reason)
         assert result.metrics.duration_s == pytest.approx(get_scenario(name).duration_s)
+
+
+@pytest.fixture(scope="module")
+def large_circle_fixed():
+    """The fixed arm on the large circle, run a little past where it meets its workspace boundary (~13 s)."""
+    return run_scenario("large-circle", "fixed", duration_s=13.2)
+
+
+def test_by_default_the_fixed_arm_stops_cleanly_at_its_workspace_boundary(large_circle_fixed) -> None:
+    from sim.claim_figures import arm_reach
+    from sim.runner import RUN_MAX_CONDITION
+
+    r = large_circle_fixed
+    # Before: MuJoCo diverged at 13.02 s with q ~ 1e8 and printed its warnings.
+    assert not r.diverged and r.warnings == {} and r.warning_messages == []
+    assert "SingularityError" in r.stop_reason and f"{RUN_MAX_CONDITION:.3g}" in r.stop_reason
+    assert 12.9 < r.metrics.duration_s < 13.0
+    # The series end where it stopped, finite, with the tool at full stretch and on the circle.
+    assert np.isfinite(r.q).all() and r.t[-1] == pytest.approx(r.metrics.duration_s)
+    assert arm_reach(r, PAPER, len(r.t) - 1) > 0.999
+    assert r.metrics.max_error_m < 1e-3
+    assert r.to_json()["completed"] is False and r.to_json()["warning_messages"] == []
+
+
+def test_the_generated_law_is_used_with_a_condition_limit_and_stops_at_it() -> None:
+    # The paper robot's J W⁻¹ Jᵀ has κ ~ 3 on the small circle: a limit of 1.5 stops the first step.
+    r = run_scenario("small-circle", "combined", duration_s=0.1, max_condition=1.5)
+    assert r.backend == "generated"
+    assert not r.diverged and "SingularityError" in r.stop_reason and "above the limit 1.5" in r.stop_reason
+    free = run_scenario("small-circle", "combined", duration_s=0.1)
+    assert free.backend == "generated" and free.stop_reason is None
+
+
+def test_a_diverging_run_keeps_mujocos_warnings_in_the_result_not_on_the_terminal(
+    capfd: pytest.CaptureFixture[str],
+) -> None:
+    # Absurd gains make the torque law command ~1e16 N m: MuJoCo warns of a huge control in the first step.
+    sc = get_scenario("small-circle")
+    r = run_scenario(apply_options(sc, duration_s=0.05, kp=1e30, kd=1e30), "torque", backend="numpy")
+    out, err = capfd.readouterr()
+    assert r.diverged, r.stop_reason
+    assert "Nan, Inf or huge value" not in out + err
+    assert r.warning_messages and "Nan, Inf or huge value" in r.warning_messages[0]
+    assert r.to_json()["warning_messages"] == r.warning_messages
