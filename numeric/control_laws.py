@@ -6,13 +6,15 @@
 
 Everything here takes the model's values (x, J q̇, J#, N, Ṅ) already evaluated, so the
 same laws serve the torque, combined and velocity controllers, the tests and the generated
-code's cross-validation. The functions check the shapes of what they are given (cheap) but
-not finiteness (the model entry points do that).
+code's cross-validation. The laws themselves check nothing (they are the inner loop);
+:func:`check_reference` checks a reference's sizes, dtypes and finiteness once per step, and
+:class:`Gains` checks the gains once.
 """
 
 from __future__ import annotations
 
 import math
+import reprlib
 from dataclasses import dataclass, field
 from typing import Any, NamedTuple
 
@@ -20,6 +22,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from symbolic.errors import GainError, StateError
+
+from .state import REAL_KINDS, as_state
 
 __all__ = [
     "Gains",
@@ -31,27 +35,43 @@ __all__ = [
 ]
 
 Array = NDArray[np.float64]
-_F64 = np.dtype(np.float64)
 # Gain matrices are symmetric positive semidefinite; entries are O(1e3), so asymmetry and
 # negative eigenvalues below this relative size are rounding, not a wrong gain.
 _GAIN_RTOL = 1e-12
+_REPR = reprlib.Repr()
+_REPR.maxstring, _REPR.maxother, _REPR.maxlist = 40, 40, 6
 
 
 def _gain(value: Any, name: str) -> Array | float:
-    """A validated gain: a float ≥ 0, a 1-D diagonal ≥ 0, or a symmetric PSD square matrix."""
+    """A validated gain: a float ≥ 0, a 1-D diagonal ≥ 0, or a symmetric PSD square matrix.
+
+    Real numbers only: complex (even with a zero imaginary part), boolean and string gains are
+    refused, not converted.
+    """
     if isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(value, bool):
-        v = float(value)
+        try:
+            v = float(value)
+        except OverflowError:  # an int beyond float range
+            v = math.inf
         if not (math.isfinite(v) and v >= 0):
-            raise GainError(f"{name} is {value!r}; a scalar gain must be a finite number ≥ 0")
+            raise GainError(f"{name} is {_short(value)}; a scalar gain must be a finite number ≥ 0")
         return v
     try:
-        arr = np.array(value, dtype=float)
+        raw = np.asarray(value)
     except (TypeError, ValueError) as exc:
-        raise GainError(f"{name} is {value!r}; give a number ≥ 0, a diagonal or a square matrix ({exc})") from None
+        raise GainError(f"{name} is {_short(value)}; give a number ≥ 0, a diagonal or a square matrix ({exc})") from None
+    if raw.dtype.kind not in REAL_KINDS:
+        raise GainError(
+            f"{name} is {_short(value)} (dtype {raw.dtype}); a gain is a real number ≥ 0, a diagonal or a square "
+            "matrix of them (complex, boolean and string gains are refused, not converted)"
+        )
+    arr = raw.astype(float)  # a copy: the caller's array may change, the checked gain may not
     if arr.ndim == 0:
         return _gain(float(arr), name)
+    if arr.size == 0:
+        raise GainError(f"{name} is empty (shape {arr.shape}); give a number ≥ 0, a diagonal or a square matrix")
     if not np.isfinite(arr).all():
-        raise GainError(f"{name} is {arr.tolist()}; every entry must be finite")
+        raise GainError(f"{name} is {_short(arr.tolist())}; every entry must be finite")
     if arr.ndim == 1:
         if (arr < 0).any():
             i = int(np.flatnonzero(arr < 0)[0])
@@ -62,12 +82,17 @@ def _gain(value: Any, name: str) -> Array | float:
         raise GainError(f"{name} has shape {arr.shape}; a gain matrix must be square")
     scale = max(float(np.abs(arr).max()), 1e-300)
     if np.abs(arr - arr.T).max() > _GAIN_RTOL * scale:
-        raise GainError(f"{name} = {arr.tolist()} is not symmetric; gain matrices must be symmetric positive semidefinite")
+        raise GainError(f"{name} = {_short(arr.tolist())} is not symmetric; gain matrices must be symmetric positive semidefinite")
     low = float(np.linalg.eigvalsh(arr).min())
     if low < -_GAIN_RTOL * scale:
-        raise GainError(f"{name} = {arr.tolist()} has eigenvalue {low:.3g} < 0; it must be positive semidefinite")
+        raise GainError(f"{name} = {_short(arr.tolist())} has eigenvalue {low:.3g} < 0; it must be positive semidefinite")
     arr.setflags(write=False)
     return arr
+
+
+def _short(value: Any) -> str:
+    """A repr short enough for a message (a gain may be a large array)."""
+    return _REPR.repr(value)
 
 
 def _as_matrix(gain: Array | float, size: int, name: str, what: str) -> Array:
@@ -131,27 +156,22 @@ class Reference(NamedTuple):
     ddphi: Array | None = None
 
 
-def _vec(value: Any, size: int, name: str) -> Array:
-    """``value`` as a float64 (size,) vector; StateError naming it otherwise (fast path first)."""
-    if type(value) is np.ndarray and value.dtype == _F64 and value.shape == (size,):
-        return value
-    arr = np.asarray(value, dtype=float) if not isinstance(value, str) else np.array([])
-    if arr.shape != (size,):
-        raise StateError(f"{name} must be a 1-D array of {size} numbers, got shape {arr.shape}")
-    return arr
-
-
 def check_reference(ref: Any, m: int, n: int) -> Reference:
-    """``ref`` with every part a float64 vector of the right size (None → zeros)."""
+    """``ref`` with every part a finite float64 vector of the right size (None → zeros).
+
+    Raises:
+        StateError: ``ref`` is not a :class:`Reference`, or a part of it has the wrong size,
+            is not real (complex, boolean, strings: refused, never converted) or not finite.
+    """
     if not isinstance(ref, Reference):
         raise StateError(f"the reference must be a numeric.control_laws.Reference, got {type(ref).__name__}")
     r, dr, ddr, dphi, ddphi = ref
     return Reference(
-        _vec(r, m, "reference r"),
-        _vec(dr, m, "reference ṙ"),
-        _vec(ddr, m, "reference r̈"),
-        np.zeros(n) if dphi is None else _vec(dphi, n, "null-space velocity φ̇"),
-        np.zeros(n) if ddphi is None else _vec(ddphi, n, "null-space acceleration φ̈"),
+        as_state(r, m, "reference r", finite=True),
+        as_state(dr, m, "reference ṙ", finite=True),
+        as_state(ddr, m, "reference r̈", finite=True),
+        np.zeros(n) if dphi is None else as_state(dphi, n, "null-space velocity φ̇", finite=True),
+        np.zeros(n) if ddphi is None else as_state(ddphi, n, "null-space acceleration φ̈", finite=True),
     )
 
 

@@ -17,7 +17,7 @@ from symbolic.errors import GainError, ScenarioError, StateError, WeightError
 from . import build
 from .control_laws import Gains, Reference, check_reference, control_acceleration, null_space_law, task_law
 from .model import NumericModel
-from .projectors import projection
+from .projectors import check_damping, check_max_condition, projection
 from .state import as_state as _state
 from .weights import DEFAULT_SCALED_K, Weight, weight_by_name
 
@@ -88,7 +88,8 @@ class _AccelerationLaw:
         self.model, self.weight, self.gains = model, weight, gains
         self.n, self.nv, self.m = model.n, model.nv, model.m
         self.Kp, self.Kd, self.Kn = gains.matrices(model.m, model.n)
-        self.damping, self.max_condition = damping, max_condition
+        check_damping(damping)  # refused here, not at the first step
+        self.damping, self.max_condition = damping, check_max_condition(max_condition)
 
     def evaluate(self, q: Array, dq: Array, ref: Reference) -> tuple[Array, Array, Array, Array, Array, Array]:
         """(q̈_c, H, C q̇, g, x, e) at the measured state."""

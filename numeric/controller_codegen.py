@@ -45,7 +45,7 @@ from symbolic.robot import RobotSpec
 from . import build, cache
 from .control_laws import Gains, Reference, check_reference
 from .model import NumericModel
-from .projectors import MAX_CONDITION
+from .projectors import MAX_CONDITION, check_max_condition
 from .state import as_state as _vector
 
 __all__ = [
@@ -257,6 +257,7 @@ class GeneratedCombinedLaw:
         from .controller_base import CORIOLIS_VELOCITIES, _check_options  # one place for the option rules
 
         _check_options(period, coriolis_velocity)
+        max_condition = check_max_condition(max_condition)  # before the library is built
         if weight == "scaled" and not (np.isfinite(k) and k > 0):
             raise WeightError(f"scaled weight: k must be a finite number > 0, got k={k!r}")
         self.spec, self.weight, self.n, self.m, self.nv = spec, weight, spec.n, spec.m, spec.nv
@@ -306,31 +307,33 @@ class GeneratedCombinedLaw:
             raise StateError(f"the reference must be a numeric.control_laws.Reference, got {type(ref).__name__}")
         r, dr, ddr, dphi, ddphi = ref
         sn, sm = self._shape_n, self._shape_m
-        # The hot path: vectors of the right sizes go into the buffer in one copy (which casts
-        # to float64); anything else takes the checked path, which names what is wrong — never
-        # a broadcast.
+        # The hot path: float64 vectors of the right sizes go into the buffer in one copy
+        # (casting="no": a complex, boolean, string or object array is not silently cast);
+        # anything else takes the checked path, which names what is wrong — never a broadcast.
         try:
             fast = q.shape == sn and dq.shape == sn and dq_c.shape == sn and r.shape == sm and dr.shape == sm and ddr.shape == sm
-        except AttributeError:
+            if fast:
+                np.concatenate((q, dq, dq_c, r, dr, ddr), out=self._head, casting="no")
+        except (AttributeError, TypeError):
             fast = False
         if not fast:
             n, m = self.n, self.m
             q, dq, dq_c = (_vector(val, n, name) for val, name in ((q, "q"), (dq, "dq"), (dq_c, "dq_c")))
             r, dr, ddr, dphi, ddphi = check_reference(ref, m, n)
-        np.concatenate((q, dq, dq_c, r, dr, ddr), out=self._head)
+            np.concatenate((q, dq, dq_c, r, dr, ddr), out=self._head)
         if dphi is None:
             if not self._dphi_zero:
                 self._views[6].fill(0.0)
                 self._dphi_zero = True
         else:
-            self._views[6][:] = dphi if getattr(dphi, "shape", None) == sn else _vector(dphi, self.n, "null-space φ̇")
+            self._views[6][:] = _vector(dphi, self.n, "null-space φ̇")
             self._dphi_zero = False
         if ddphi is None:
             if not self._ddphi_zero:
                 self._views[7].fill(0.0)
                 self._ddphi_zero = True
         else:
-            self._views[7][:] = ddphi if getattr(ddphi, "shape", None) == sn else _vector(ddphi, self.n, "null-space φ̈")
+            self._views[7][:] = _vector(ddphi, self.n, "null-space φ̈")
             self._ddphi_zero = False
         rc = self._step_fn(*self._ptrs)
         if rc:

@@ -12,7 +12,10 @@ M = J W⁻¹ Jᵀ by a solve with the small m × m matrix M.
 λ_max/λ_min (= κ(J W^{-1/2})²) measures how close J is to losing rank under the weight. A
 solve with M loses about log10 κ digits, so above :data:`MAX_CONDITION` = 1/√ε ≈ 6.7·10⁷
 fewer than half of the 16 digits of J# would be right, and J J# = I would hold only to ~√ε.
-There the default raises :class:`SingularityError` with κ. With ``damping=λ`` the damped
+There the default raises :class:`SingularityError` with κ. ``max_condition`` moves the limit: a
+real number > 1 (κ ≥ 1 always, so a limit of 1 or less would refuse every state), or ``math.inf``
+for no limit (the checks sweep through singularities on purpose); anything else — 0, −1, NaN,
+a string — is a :class:`GainError`. With ``damping=λ`` the damped
 inverse J#_λ = B (M + λ² I)⁻¹ is used instead (λ in the units of √M); the result reports λ and
 how far J J#_λ is from I, which in exact arithmetic is ‖λ²(M + λ²I)⁻¹‖₂ = λ²/(λ_min(M) + λ²).
 A damped N is no longer a projector (N N ≠ N): that is the price of damping.
@@ -43,12 +46,16 @@ from typing import Any, Callable
 import numpy as np
 from scipy.linalg import lapack as _lapack
 
-from symbolic.errors import GainError, SingularityError, StateError
+from symbolic.errors import GainError, SingularityError, StateError, WeightError
 
+from .state import as_real_array
 from .weights import PLATFORM_JOINTS, Weight, weight_by_name
 
 __all__ = [
     "MAX_CONDITION",
+    "MAX_DAMPING",
+    "check_damping",
+    "check_max_condition",
     "Projection",
     "generalized_inverse",
     "null_space_projector",
@@ -62,6 +69,9 @@ Array = np.ndarray
 _EPS = float(np.finfo(float).eps)
 # 1/√ε: beyond it a solve with M keeps fewer than half the digits of J# (see the module docstring).
 MAX_CONDITION = 1.0 / math.sqrt(_EPS)
+# λ² must stay finite (λ = 1e300 gives λ² = inf and a NaN condition number); a λ anywhere near
+# this bound already makes J# ≈ 0, so it refuses nothing a controller could use.
+MAX_DAMPING = 1e150
 
 
 def _T(A: Array) -> Array:
@@ -91,14 +101,42 @@ class Projection:
     weight: str
 
 
-def _damping(damping: float | None) -> float:
+def check_max_condition(max_condition: Any) -> float:
+    """``max_condition`` as a float: a real number > 1, or ``math.inf`` for no limit.
+
+    Raises:
+        GainError: anything else (0, −1, NaN, 1, a string, a boolean), naming the value.
+    """
+    if isinstance(max_condition, (int, float, np.integer, np.floating)) and not isinstance(max_condition, bool):
+        try:
+            limit = float(max_condition)
+        except OverflowError:  # an int beyond float range: no limit
+            limit = math.inf
+        if limit > 1.0:  # NaN is not
+            return limit
+    raise GainError(
+        f"max_condition must be a number > 1 (a condition number; math.inf for no limit), got {max_condition!r}"
+    )
+
+
+def check_damping(damping: Any) -> float:
+    """``damping`` as λ: None → 0.0 (no damping), else a real number in [0, :data:`MAX_DAMPING`].
+
+    Raises:
+        GainError: anything else (negative, NaN, inf, above the bound, a string, a boolean, a
+            complex number).
+    """
     if damping is None:
         return 0.0
+    rule = f"damping must be None or a number in [0, {MAX_DAMPING:g}] (λ² is added to J W⁻¹ Jᵀ)"
     if isinstance(damping, bool) or not isinstance(damping, (int, float, np.floating, np.integer)):
-        raise GainError(f"damping must be None or a finite number >= 0, got {damping!r}")
-    lam = float(damping)
-    if not (math.isfinite(lam) and lam >= 0):
-        raise GainError(f"damping must be None or a finite number >= 0, got {damping!r}")
+        raise GainError(f"{rule}, got {damping!r}")
+    try:
+        lam = float(damping)
+    except OverflowError:  # an int beyond float range
+        lam = math.inf
+    if not 0.0 <= lam <= MAX_DAMPING:  # also NaN
+        raise GainError(f"{rule}, got {damping!r}")
     return lam
 
 
@@ -137,6 +175,8 @@ def _inverse_from_B(
     m = J.shape[-2]
     M = J @ B
     M = 0.5 * (M + _T(M))  # symmetric in exact arithmetic; make the rounding symmetric too
+    if m != 2 and not np.isfinite(M).all():  # LAPACK's eigensolver fails on NaN; the 2 × 2 form passes it on
+        raise StateError(f"J W⁻¹ Jᵀ under the {label} weight is not finite: J or the weight has a NaN or infinite entry")
     lo_a, hi_a = _eig_extremes(M)
     lo: Any = lo_a
     lam2 = lam * lam
@@ -144,11 +184,16 @@ def _inverse_from_B(
     if M.ndim == 2:
         # One state (the controller's step): plain floats, no array machinery.
         lo, hi = float(lo_a), float(hi_a)
+        if not math.isfinite(hi):  # NaN or inf anywhere in J or W⁻¹ reaches λ_max
+            raise StateError(f"J W⁻¹ Jᵀ under the {label} weight is not finite: J or the weight has a NaN or infinite entry")
         kappa: Any = hi / lo if lo > 0 else math.inf
         worst = (hi + lam2) / (lo + lam2) if lo + lam2 > 0 else math.inf
         err: Any = lam2 / (lo + lam2) if lam else 0.0
         where = ""
     else:
+        if not np.isfinite(hi_a).all():
+            where = f" at state {np.unravel_index(int(np.argmax(~np.isfinite(hi_a))), hi_a.shape)}"
+            raise StateError(f"J W⁻¹ Jᵀ under the {label} weight is not finite{where}: J or the weight has a NaN or infinite entry")
         with np.errstate(divide="ignore", invalid="ignore"):
             kappa = np.where(lo > 0, hi_a / np.where(lo > 0, lo, 1.0), np.inf)
             kappa_d = np.where(lo + lam2 > 0, (hi_a + lam2) / np.where(lo + lam2 > 0, lo + lam2, 1.0), np.inf)
@@ -182,13 +227,26 @@ def _spd_solver(Md: Array, label: str) -> Callable[[Array], Array]:
     return lambda X: _lapack.dpotrs(L, X, lower=1)[0]
 
 
-def _check_J(J: Array, n: int | None = None) -> None:
+def _check_J(J: Any, n: int | None = None, name: str = "J") -> Array:
+    """J as a real float array of shape (..., m, n) with 1 <= m <= n; StateError otherwise."""
     if not isinstance(J, np.ndarray) or J.ndim < 2:
-        raise StateError(f"J must be an (m, n) array or a stack (..., m, n); got {type(J).__name__} {np.shape(J)}")
+        raise StateError(f"{name} must be an (m, n) array or a stack (..., m, n); got {type(J).__name__} {np.shape(J)}")
+    J = as_real_array(J, name)
     if n is not None and J.shape[-1] != n:
-        raise StateError(f"J has {J.shape[-1]} columns but the weight is {n} × {n}")
-    if J.shape[-2] > J.shape[-1]:
-        raise StateError(f"J is {J.shape[-2]} × {J.shape[-1]}: a generalized inverse needs m <= n")
+        raise StateError(f"{name} has {J.shape[-1]} columns but the weight is {n} × {n}")
+    if not 0 < J.shape[-2] <= J.shape[-1]:
+        raise StateError(f"{name} is {J.shape[-2]} × {J.shape[-1]}: a generalized inverse needs 1 <= m <= n")
+    return J
+
+
+def _check_square(A: Any, name: str, error: type[Exception], like: Array | None = None) -> Array:
+    """A as a real float (..., n, n) array (of ``like``'s shape when given); ``error`` otherwise."""
+    A = as_real_array(A, name, error)
+    if A.ndim < 2 or A.shape[-1] != A.shape[-2] or A.shape[-1] == 0:
+        raise error(f"{name} must be an (n, n) matrix or a stack (..., n, n); got shape {A.shape}")
+    if like is not None and A.shape != like.shape:
+        raise error(f"{name} has shape {A.shape} but must have shape {like.shape}")
+    return A
 
 
 def generalized_inverse(
@@ -208,12 +266,15 @@ def generalized_inverse(
 
     Raises:
         SingularityError: κ(J W⁻¹ Jᵀ + λ²I) > max_condition; it carries the condition number.
-        GainError: damping negative or not finite.
+        GainError: damping negative or not finite; max_condition not a number > 1.
+        StateError, WeightError: J or W⁻¹ not real arrays of matching shapes, or not finite.
     """
-    _check_J(J, W_inv.shape[-1])
-    lam = _damping(damping)
+    W_inv = _check_square(W_inv, "W_inv", WeightError)
+    J = _check_J(J, W_inv.shape[-1])
+    lam = check_damping(damping)
+    limit = check_max_condition(max_condition)
     B = W_inv @ _T(J)
-    return _inverse_from_B(J, B, lam, max_condition, "given")[0]
+    return _inverse_from_B(J, B, lam, limit, "given")[0]
 
 
 def null_space_projector(J: Array, Jpinv: Array) -> Array:
@@ -223,6 +284,10 @@ def null_space_projector(J: Array, Jpinv: Array) -> Array:
 
         N = I - J^\\# J
     """
+    J = _check_J(J)
+    Jpinv = as_real_array(Jpinv, "J#")
+    if Jpinv.shape != _T(J).shape:
+        raise StateError(f"J# has shape {Jpinv.shape} but J is {J.shape}: J# must be its transpose's shape")
     n = J.shape[-1]
     return np.eye(n) - Jpinv @ J
 
@@ -256,7 +321,14 @@ def null_space_projector_dot(
         W_inv, W_inv_dot: W⁻¹ and d(W⁻¹)/dt (e.g. ``weight.inverse_dot(H, Hdot)``).
         damping: the λ J# was computed with (None or 0 for none).
     """
-    lam = _damping(damping)
+    lam = check_damping(damping)
+    W_inv = _check_square(W_inv, "W_inv", WeightError)
+    W_inv_dot = _check_square(W_inv_dot, "W_inv_dot", WeightError, like=W_inv)
+    J = _check_J(J, W_inv.shape[-1])
+    Jdot = _check_J(Jdot, W_inv.shape[-1], "Jdot")
+    Jpinv = as_real_array(Jpinv, "J#")
+    if Jdot.shape != J.shape or Jpinv.shape != _T(J).shape:
+        raise StateError(f"J {J.shape}, J̇ {Jdot.shape} and J# {Jpinv.shape} do not match: J̇ is J's shape, J# its transpose's")
     B = W_inv @ _T(J)
     Bdot = W_inv_dot @ _T(J) + W_inv @ _T(Jdot)
     Md = J @ B
@@ -290,16 +362,28 @@ def projection(
 
     Raises:
         SingularityError: κ(J W⁻¹ Jᵀ + λ²I) > max_condition.
-        WeightError: the weight is not positive definite at this state.
+        WeightError: the weight is not positive definite at this state, or H is not a real
+            (n, n) array.
+        StateError: J, J̇ not real arrays of the right shapes, or not finite.
+        GainError: damping or max_condition out of range.
     """
-    _check_J(J, H.shape[-1])
-    lam = _damping(damping)
+    if not isinstance(weight, Weight):
+        raise WeightError(f"weight must be a numeric.weights.Weight, got {type(weight).__name__}")
+    H = _check_square(H, "H", WeightError)
+    J = _check_J(J, H.shape[-1])
+    lam = check_damping(damping)
+    limit = check_max_condition(max_condition)
     solve: Callable[[Array], Array] = weight.factor(H, nv)
     B = solve(_T(J))
-    Jpinv, solve_M, kappa, err = _inverse_from_B(J, B, lam, max_condition, weight.name)
+    Jpinv, solve_M, kappa, err = _inverse_from_B(J, B, lam, limit, weight.name)
     N = np.eye(J.shape[-1]) - Jpinv @ J
     Ndot = None
     if Jdot is not None:
+        Jdot = _check_J(Jdot, H.shape[-1], "Jdot")
+        if Jdot.shape != J.shape:
+            raise StateError(f"Jdot has shape {Jdot.shape} but J has shape {J.shape}")
+        if Hdot is not None:
+            Hdot = _check_square(Hdot, "Hdot", WeightError, like=H)
         if weight.constant:
             Bdot = solve(_T(Jdot))
         else:

@@ -1,4 +1,10 @@
-"""The one check of a state vector that every public function of the toolkit applies."""
+"""The checks of numeric inputs that every public function of the toolkit applies.
+
+One rule for every state, reference and matrix a caller passes in: real numbers only.
+Complex (even with a zero imaginary part), boolean, string and object values are refused with a
+named error, never converted: NumPy would silently drop an imaginary part, parse ``'1'`` as
+1.0 or read ``True`` as 1.0.
+"""
 
 from __future__ import annotations
 
@@ -8,9 +14,11 @@ import numpy as np
 
 from symbolic.errors import StateError
 
-__all__ = ["as_state"]
+__all__ = ["REAL_KINDS", "as_real_array", "as_state"]
 
 _F64 = np.dtype(np.float64)
+# dtype kinds of real numbers: float, signed and unsigned integer (bool is "b", complex "c").
+REAL_KINDS = "fiu"
 
 
 def as_state(value: Any, n: int, name: str, *, finite: bool = False) -> np.ndarray:
@@ -33,8 +41,11 @@ def as_state(value: Any, n: int, name: str, *, finite: bool = False) -> np.ndarr
             raw = np.asarray(value)
         except Exception as exc:  # ragged lists and the like
             raise StateError(f"{name} must be a 1-D array of {n} floats, got {type(value).__name__} ({exc})") from None
-        if raw.dtype.kind not in "fiu":
-            raise StateError(f"{name} must be a 1-D array of {n} floats, got dtype {raw.dtype}")
+        if raw.dtype.kind not in REAL_KINDS:
+            raise StateError(
+                f"{name} must be a 1-D array of {n} real floats, got dtype {raw.dtype} "
+                "(complex, boolean, string and object values are refused, not converted)"
+            )
         if raw.shape != (n,):
             raise StateError(f"{name} must be a 1-D array of {n} floats (shape ({n},)), got shape {raw.shape}")
         arr = np.ascontiguousarray(raw, dtype=np.float64)
@@ -42,3 +53,27 @@ def as_state(value: Any, n: int, name: str, *, finite: bool = False) -> np.ndarr
         i = int(np.flatnonzero(~np.isfinite(arr))[0])
         raise StateError(f"{name}[{i}] is {arr[i]!r}; every entry of {name} must be finite")
     return arr
+
+
+def as_real_array(value: Any, name: str, error: type[Exception] = StateError) -> np.ndarray:
+    """``value`` if it is a NumPy array of real numbers (as float64), else ``error`` naming it.
+
+    The matrix counterpart of :func:`as_state` for the projectors and weights, which take
+    arrays of any stack shape: shapes are theirs to check. A float64 array is returned as it
+    is (the hot path); an integer array is converted; anything else is refused.
+
+    Args:
+        value: the array (H, J, W⁻¹, ...).
+        name: its name, for the message.
+        error: the toolkit error to raise (:class:`StateError`, :class:`WeightError`, ...).
+    """
+    if type(value) is np.ndarray and value.dtype == _F64:
+        return value
+    if not isinstance(value, np.ndarray):
+        raise error(f"{name} must be a NumPy array of real floats, got {type(value).__name__}")
+    if value.dtype.kind not in REAL_KINDS:
+        raise error(
+            f"{name} must be an array of real floats, got dtype {value.dtype} "
+            "(complex, boolean, string and object arrays are refused, not converted)"
+        )
+    return value.astype(np.float64)

@@ -39,6 +39,8 @@ from scipy.linalg import lapack as _lapack
 
 from symbolic.errors import WeightError
 
+from .state import REAL_KINDS
+
 __all__ = [
     "PLATFORM_JOINTS",
     "DEFAULT_SCALED_K",
@@ -64,14 +66,40 @@ DEFAULT_SCALED_K = 10.0
 _EPS = float(np.finfo(float).eps)
 
 
-def _check_H(H: Array, nv: int) -> int:
-    """n of a (…, n, n) inertia matrix with at least one joint beyond the nv platform joints."""
+def _check_H(H: Array, nv: int, name: str = "H") -> int:
+    """n of a (…, n, n) real inertia matrix with at least one joint beyond the nv platform joints.
+
+    Complex, boolean, string and object arrays (and anything not an array) are refused: LAPACK
+    would silently drop an imaginary part.
+    """
+    if not isinstance(H, np.ndarray) or H.dtype.kind not in REAL_KINDS:
+        what = f"dtype {H.dtype}" if isinstance(H, np.ndarray) else type(H).__name__
+        raise WeightError(f"{name} must be a NumPy array of real floats, got {what}")
     if H.ndim < 2 or H.shape[-1] != H.shape[-2]:
-        raise WeightError(f"H must be an (n, n) matrix or a stack (..., n, n); got shape {H.shape}")
+        raise WeightError(f"{name} must be an (n, n) matrix or a stack (..., n, n); got shape {H.shape}")
     n = H.shape[-1]
+    if isinstance(nv, bool) or not isinstance(nv, (int, np.integer)):
+        raise WeightError(f"nv must be an integer number of platform joints, got {nv!r}")
     if not 0 < nv < n:
         raise WeightError(f"nv={nv} platform joints must satisfy 0 < nv < n={n} (the arm needs a joint)")
     return n
+
+
+def _check_X(X: Any, shape: tuple[int, ...]) -> None:
+    """X, the right-hand side of W⁻¹X: a real array with as many rows as W (a complex X would
+    lose its imaginary part in LAPACK)."""
+    if not isinstance(X, np.ndarray) or X.dtype.kind not in REAL_KINDS:
+        what = f"dtype {X.dtype}" if isinstance(X, np.ndarray) else type(X).__name__
+        raise WeightError(f"the right-hand side X of W⁻¹X must be a NumPy array of real floats, got {what}")
+    if X.ndim < 2 or X.shape[-2] != shape[-1]:
+        raise WeightError(f"the right-hand side X of W⁻¹X must be (..., {shape[-1]}, k), got shape {X.shape}")
+
+
+def _check_rate(H: Array, Hdot: Any, nv: int) -> None:
+    _check_H(H, nv)
+    _check_H(Hdot, nv, "Hdot")
+    if Hdot.shape != H.shape:
+        raise WeightError(f"Hdot has shape {Hdot.shape} but H has shape {H.shape}")
 
 
 def _T(A: Array) -> Array:
@@ -89,19 +117,26 @@ def spd_factor(A: Array, what: Callable[[], str]) -> Array:
     """
     if A.ndim == 2:
         L, info = _lapack.dpotrf(A, lower=1, clean=1)
-        if info == 0:
+        # dpotrf may return info = 0 for a NaN input; any NaN or inf in A's lower triangle
+        # reaches the last diagonal entry of L, so one float says whether L is usable.
+        if info == 0 and math.isfinite(L[-1, -1]):
             return L  # type: ignore[no-any-return]
     else:
         try:
-            return np.linalg.cholesky(A)
+            L = np.linalg.cholesky(A)
+            if np.isfinite(L[..., -1, -1]).all():
+                return L  # type: ignore[no-any-return]
         except np.linalg.LinAlgError:
             pass
+    if not np.isfinite(A).all():
+        raise WeightError(f"{what()} has a NaN or infinite entry; it must be finite and positive definite")
     lam = np.linalg.eigvalsh(A).min()
     raise WeightError(f"{what()} is not positive definite (smallest eigenvalue {lam:.3g}); it must be")
 
 
 def cholesky_solve(L: Array, X: Array) -> Array:
     """A⁻¹X from the Cholesky factor L of A: two triangular solves, Ly = X then Lᵀz = y."""
+    _check_X(X, L.shape)
     if L.ndim == 2 and X.ndim == 2:
         Z, _ = _lapack.dpotrs(L, X, lower=1)
         return Z  # type: ignore[no-any-return]
@@ -190,6 +225,7 @@ class IdentityWeight(Weight):
 
     def solve(self, H: Array, X: Array, nv: int = PLATFORM_JOINTS) -> Array:
         _check_H(H, nv)
+        _check_X(X, H.shape)
         return np.array(X, dtype=float, copy=True)
 
     def matrix(self, H: Array, nv: int = PLATFORM_JOINTS) -> Array:
@@ -200,7 +236,7 @@ class IdentityWeight(Weight):
         return self.matrix(H, nv)
 
     def rate(self, H: Array, Hdot: Array, nv: int = PLATFORM_JOINTS) -> Array:
-        _check_H(H, nv)
+        _check_rate(H, Hdot, nv)
         return np.zeros(H.shape)
 
 
@@ -223,7 +259,7 @@ class InertiaWeight(Weight):
         return np.array(H, dtype=float, copy=True)
 
     def rate(self, H: Array, Hdot: Array, nv: int = PLATFORM_JOINTS) -> Array:
-        _check_H(H, nv)
+        _check_rate(H, Hdot, nv)
         return np.array(Hdot, dtype=float, copy=True)
 
 
@@ -250,6 +286,7 @@ class SelectionWeight(Weight):
 
         def apply(X: Array) -> Array:
             # I_t H_t⁻¹ I_tᵀ X: only the arm rows of X are read, only the arm rows are written.
+            _check_X(X, H.shape)
             out = np.zeros(X.shape[:-2] + (n, X.shape[-1]))
             out[..., nv:, :] = cholesky_solve(Lt, X[..., nv:, :])
             return out
@@ -257,7 +294,7 @@ class SelectionWeight(Weight):
         return apply
 
     def rate(self, H: Array, Hdot: Array, nv: int = PLATFORM_JOINTS) -> Array:
-        _check_H(H, nv)
+        _check_rate(H, Hdot, nv)
         G = np.zeros(H.shape)
         G[..., nv:, nv:] = Hdot[..., nv:, nv:]
         return G
@@ -288,8 +325,8 @@ def scaled_weight_bound(H: Array, nv: int = PLATFORM_JOINTS) -> Any:
         The bound (a float, or an array over a stack of H).
     """
     _check_H(H, nv)
-    Lv = np.linalg.cholesky(H[..., :nv, :nv])
-    Lt = np.linalg.cholesky(H[..., nv:, nv:])
+    Lv = spd_factor(H[..., :nv, :nv], lambda: "the platform block H_v of H")
+    Lt = spd_factor(H[..., nv:, nv:], lambda: "the arm block H_t of H")
     P = np.linalg.solve(Lt, _T(np.linalg.solve(Lv, H[..., :nv, nv:])))
     lam = np.linalg.eigvalsh(P @ _T(P))[..., -1]
     return lam if lam.ndim else float(lam)
@@ -316,7 +353,11 @@ class ScaledWeight(Weight):
     def __init__(self, k: float = DEFAULT_SCALED_K) -> None:
         if isinstance(k, bool) or not isinstance(k, (int, float, np.floating, np.integer)):
             raise WeightError(f"scaled weight: k must be a finite number > 0, got {k!r}")
-        if not (math.isfinite(float(k)) and k > 0):
+        try:
+            finite = math.isfinite(float(k))
+        except OverflowError:  # an int beyond float range
+            finite = False
+        if not (finite and k > 0):
             raise WeightError(f"scaled weight: k must be a finite number > 0 (and above the state's bound λ_max(H_t⁻¹H_tvH_v⁻¹H_vt) < 1), got k={k!r}")
         self.k = float(k)
 
@@ -333,7 +374,7 @@ class ScaledWeight(Weight):
         try:
             bound = np.max(scaled_weight_bound(H, nv))
             return f"the scaled weight with k={self.k!r} (the bound at this state is k > {bound:.6g})"
-        except np.linalg.LinAlgError:
+        except (np.linalg.LinAlgError, WeightError):
             return f"the scaled weight with k={self.k!r} (H itself is not positive definite)"
 
     def solve(self, H: Array, X: Array, nv: int = PLATFORM_JOINTS) -> Array:
@@ -344,7 +385,7 @@ class ScaledWeight(Weight):
         return lambda X: cholesky_solve(L, X)
 
     def rate(self, H: Array, Hdot: Array, nv: int = PLATFORM_JOINTS) -> Array:
-        _check_H(H, nv)
+        _check_rate(H, Hdot, nv)
         G = np.array(Hdot, dtype=float, copy=True)
         G[..., nv:, nv:] *= self.k
         return G
@@ -352,9 +393,15 @@ class ScaledWeight(Weight):
 
 def _symmetric_finite(M: Any, label: str) -> Array:
     try:
-        A = np.array(M, dtype=float)
+        raw = np.asarray(M)
     except (TypeError, ValueError) as exc:
         raise WeightError(f"{label} must be a square matrix of finite floats, got {type(M).__name__} ({exc})") from None
+    if raw.dtype.kind not in REAL_KINDS:
+        raise WeightError(
+            f"{label} must be a square matrix of finite real floats, got dtype {raw.dtype} "
+            "(complex, boolean, string and object entries are refused, not converted)"
+        )
+    A = raw.astype(float)
     if A.ndim != 2 or A.shape[0] != A.shape[1] or A.shape[0] == 0:
         raise WeightError(f"{label} must be a square (n, n) matrix, got shape {A.shape}")
     bad = np.argwhere(~np.isfinite(A))
@@ -425,6 +472,7 @@ class MatrixWeight(Weight):
 
     def solve(self, H: Array, X: Array, nv: int = PLATFORM_JOINTS) -> Array:
         self._check_n(H, nv)
+        _check_X(X, H.shape)
         return np.matmul(self._A, X)
 
     def inverse(self, H: Array, nv: int = PLATFORM_JOINTS) -> Array:
@@ -441,6 +489,7 @@ class MatrixWeight(Weight):
 
     def rate(self, H: Array, Hdot: Array, nv: int = PLATFORM_JOINTS) -> Array:
         self._check_n(H, nv)
+        _check_rate(H, Hdot, nv)
         return np.zeros(H.shape)
 
 

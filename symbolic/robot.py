@@ -36,6 +36,7 @@ from __future__ import annotations
 import hashlib
 import json
 import math
+import numbers
 import reprlib
 import tomllib
 import unicodedata
@@ -265,8 +266,10 @@ class RobotSpec:
 
     def with_scaled_masses(self, factor: float) -> "RobotSpec":
         """The same robot with every mass and inertia scaled by ``factor`` (model mismatch studies)."""
-        if not (math.isfinite(factor) and factor > 0):
-            raise RobotFileError(f"mass scale factor must be a finite number > 0, got {factor!r}")
+        x = _number(factor)
+        if x is None or not x > 0:
+            raise RobotFileError(f"mass scale factor must be a finite number > 0, got {_describe(factor)}")
+        factor = x
         d = self.to_dict()
         d["platform"]["mass"] *= factor
         d["platform"]["inertia"] *= factor
@@ -463,7 +466,8 @@ def _describe(value: Any, with_type: bool = True) -> str:
 
 
 def _number(value: Any) -> float | None:
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
+    """``value`` as a finite float if it is a real number (not a bool, string or complex), else None."""
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
         return None
     try:
         x = float(value)
