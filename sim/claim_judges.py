@@ -321,8 +321,9 @@ def large_fixed_fails(ev: Evidence) -> Finding:
     figs["fraction of the circle done"] = (t_fail - getattr(circle, "ramp_s", 0.0) / 2) / getattr(circle, "period", math.inf)
     ok = ev.at_least("arm reach where tracking ended", reach, "WORKSPACE_BOUNDARY_REACH", WORKSPACE_BOUNDARY_REACH)
     how = "lost track" if lost is not None else "stopped"
-    why = f" ({r.stop_reason.split(': ', 1)[-1][:160]})" if lost is None and r.stop_reason else ""
-    return Finding(figs, ok, f"the fixed arm {how} at t = {_g(t_fail)} s{why} with the tool at {reach:.4f} of the arm's "
+    # "controller stopped at t = ... s: SingularityError: <what>: <advice>" -> "SingularityError: <what>".
+    why = f" ({': '.join(r.stop_reason.split(': ')[1:3])})" if lost is None and r.stop_reason else ""
+    return Finding(figs, ok, f"the fixed arm {how} at t = {t_fail:.4g} s{why} with the tool at {reach:.4f} of the arm's "
                              f"length from its base (boundary: {WORKSPACE_BOUNDARY_REACH}).")
 
 
