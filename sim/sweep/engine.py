@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import logging
 import os
+import sys
 import time
 from contextlib import contextmanager
 from dataclasses import dataclass
@@ -33,9 +34,9 @@ from .space import Range, Run, SweepError, check_runs, plan_runs
 from .table import SweepTable, columns_for, read_rows, read_table, row_of
 
 if TYPE_CHECKING:  # pragma: no cover
-    from distributed import Client
+    from distributed import Client, LocalCluster
 
-__all__ = ["MAX_WORKERS", "RETRIES", "RunFailure", "SweepSummary", "execute", "run_sweep"]
+__all__ = ["MAX_WORKERS", "RETRIES", "RunFailure", "SweepSummary", "execute", "local_cluster", "run_sweep"]
 
 #: Times a run that raised is tried again before it counts as failed (a lost worker is not a
 #: raise: the scheduler reschedules those runs by itself).
@@ -107,21 +108,34 @@ def execute(run: Run) -> dict[str, Any]:
     return row_of(run, result, time.perf_counter() - t0)
 
 
-@contextmanager
-def _client(scheduler: str | None, workers: int | None) -> Iterator["Client"]:
-    """A client of the cluster at ``scheduler``, or of a local cluster of ``workers`` processes."""
-    from distributed import Client, LocalCluster
+def local_cluster(workers: int) -> "LocalCluster":
+    """The local cluster a sweep runs on: ``workers`` single-threaded worker processes, no dashboard.
 
-    if scheduler is not None:
-        try:
-            client = Client(scheduler, timeout=f"{CONNECT_TIMEOUT_S}s")
-        except (OSError, TimeoutError, ValueError, TypeError) as exc:
-            raise SweepError(f"--scheduler {scheduler}: no Dask scheduler answered ({exc})") from None
-        with client:
+    Each worker runs under a nanny, which starts a new worker process when one dies; the
+    scheduler reschedules the dead one's runs.
+    """
+    from distributed import LocalCluster
+
+    return LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
+                        silence_logs=logging.ERROR)
+
+
+@contextmanager
+def _client(scheduler: str | None, workers: int) -> Iterator["Client"]:
+    """A client of the cluster at ``scheduler``, or of a local cluster of ``workers`` processes."""
+    from distributed import Client
+
+    if scheduler is None:
+        with local_cluster(workers) as cluster, Client(cluster) as client:
             yield client
         return
-    with LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
-                      silence_logs=logging.ERROR) as cluster, Client(cluster) as client:
+    try:
+        client = Client(scheduler, timeout=f"{CONNECT_TIMEOUT_S}s")
+    except (OSError, TimeoutError, ValueError, TypeError) as exc:
+        raise SweepError(f"--scheduler {scheduler}: no Dask scheduler answered within {CONNECT_TIMEOUT_S} s ({exc})") from None
+    with client:
+        if not client.nthreads():
+            print(f"sweep: the scheduler at {scheduler} has no workers yet; the runs wait for them", file=sys.stderr)
         yield client
 
 
@@ -225,17 +239,16 @@ def run_sweep(scenario: str, controller: str | None = None, robot: str | None = 
     todo = [run for run in runs if run.run_id not in state.done]
 
     failures: list[RunFailure] = []
-    worker_count = 0
-    t_cluster = time.perf_counter()
-    cluster_s = 0.0
-    with SweepTable(path, columns) as table:
-        todo = [run for run in todo if run.run_id not in table.done]
-        if todo:
-            with _client(scheduler, workers or os.cpu_count() or 1) as client:
-                cluster_s = time.perf_counter() - t_cluster
-                worker_count = _worker_count(client)
+    worker_count, ran, cluster_s = 0, 0, 0.0
+    if todo:
+        t_cluster = time.perf_counter()
+        with _client(scheduler, workers or os.cpu_count() or 1) as client:
+            cluster_s = time.perf_counter() - t_cluster
+            worker_count = _worker_count(client)
+            with SweepTable(path, columns) as table:
+                todo = [run for run in todo if run.run_id not in table.done]  # under its lock
                 failures = _submit(client, todo, table, retries, progress)
-        ran = table.written
+                ran = table.written
     rows = [r for r in read_rows(path) if r["run_id"] in ids]
     written = plot_sweep(rows, dims, figures) if figures else []
     return SweepSummary(
