@@ -74,13 +74,10 @@ def _version(dist: str) -> str:
 @functools.lru_cache(maxsize=1)
 def generator_fingerprint() -> str:
     """SHA-256 of what writes the code: the generators' sources and the versions of CasADi, SymPy and the toolkit."""
-    import casadi
-    import sympy
-
     import symbolic
 
     h = hashlib.sha256()
-    h.update(json.dumps([_version("combined-control"), casadi.__version__, sympy.__version__]).encode())
+    h.update(json.dumps([_version("combined-control"), _version("casadi"), _version("sympy")]).encode())
     folder = Path(symbolic.__file__).resolve().parent
     for name in _GENERATOR_MODULES:
         h.update(name.encode() + b"\0" + (folder / f"{name}.py").read_bytes())
