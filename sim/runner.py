@@ -43,6 +43,7 @@ from .loops import GeneratedDriver, Recorder, Repulsion, generated_loop, generic
 from .environment import ExternalForce, Obstacle, Wall
 from .plant import Plant
 from .reference import reference_trajectory
+from .run_limits import check_run, record_every
 from .servo import VelocityServo
 from .scenarios import Scenario, apply_options, check_controller, get_scenario, initial_configuration
 
@@ -332,6 +333,7 @@ def run_scenario(scenario: "str | Scenario", controller: str, robot: "str | Robo
     run = {k: options.pop(k) for k in RUN_OPTIONS if k in options}
     sc = apply_options(sc0, **options)
     spec = load_robot(robot)
+    check_run(sc, spec, run)  # run options and memory, before the model is loaded or compiled
     q0 = initial_configuration(spec, sc.reach) if run.get("q0") is None else np.asarray(run["q0"], dtype=float)
     mass_scale = run.get("mass_scale", 1.0)
     if not (isinstance(mass_scale, (int, float)) and math.isfinite(mass_scale) and mass_scale > 0):
@@ -350,8 +352,7 @@ def run_scenario(scenario: "str | Scenario", controller: str, robot: "str | Robo
     dt = plant.dt
     t_all: Array = np.arange(steps + 1, dtype=float) * dt
     R, dR, ddR = reference_trajectory(sc, tool0, t_all)
-    record_hz = run.get("record_hz") or (sc.rate_hz if steps <= 10_000 else min(200.0, sc.rate_hz))
-    rec = Recorder(steps, max(1, int(round(sc.rate_hz / float(record_hz)))), spec.n)
+    rec = Recorder(steps, record_every(sc, run.get("record_hz")), spec.n)
     rep = Repulsion(sc, plant, np.random.default_rng(sc.seed))
     generated = _use_generated(controller, sc, run)
 

@@ -111,4 +111,4 @@ def test_a_condition_limit_stops_the_fixed_arm_at_its_workspace_boundary_with_ex
 
 def test_a_condition_limit_of_one_or_less_is_refused(capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["simulate", "--scenario", "small-circle", "--controller", "fixed", "--max-condition", "1"]) == 2
-    assert "max_condition must be a finite number > 1" in capsys.readouterr().err
+    assert "option --max-condition must be a finite number > 1" in capsys.readouterr().err

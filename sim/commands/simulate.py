@@ -1,9 +1,13 @@
 """``combined-control simulate``: run one scenario with one controller in MuJoCo.
 
-Exit codes: 0 the run completed; 2 bad input (unknown scenario, controller, option; printed by
-the dispatcher); 3 the simulation diverged (:class:`DivergenceError`: NaN, a MuJoCo warning, or
-time that stopped advancing; the state is on stderr); 4 the controller stopped the run (its
-Jacobian became singular). With ``--json`` the JSON object is printed in cases 0, 3 and 4.
+Exit codes: 0 the run completed; 1 the run completed but ``--plot`` could not be written after
+all (its metrics were printed); 2 bad input (unknown scenario, controller, a bad option value or
+one whose run would exceed :mod:`sim.run_limits`, an output path that cannot be written; printed
+by the dispatcher before any run, naming the flag); 3 the simulation diverged
+(:class:`DivergenceError`: NaN, a MuJoCo warning, or time that stopped advancing; the state is on
+stderr); 4 the controller stopped the run (its Jacobian became singular). With ``--json`` the
+JSON object is printed in cases 0, 1, 3 and 4, and nothing else goes to stdout; without it the
+metrics are printed in units a person reads (errors in mm, forces in N).
 """
 
 from __future__ import annotations
@@ -80,6 +84,18 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     r.add_argument("--record-hz", type=float, help="time-series sampling rate (Hz)")
 
 
+#: run_scenario option -> the flag that sets it, for messages that name what the user typed.
+LABELS = {**{dest: "--" + flag.replace("_", "-") for flag, dest in _OPTIONS.items()}, "servo_limits": "--limits"}
+
+# JSON fields shown in mm in the plain output (tracking errors are millimetres); the other
+# lengths (platform travel, sonar range) stay in metres.
+_MILLIMETRES = ("aiae_m", "max_error_m", "final_error_m")
+# JSON name suffix -> the unit the plain output prints after the value (the suffix is dropped).
+_UNITS = (("_rad", "rad"), ("_hz", "Hz"), ("_m", "m"), ("_n", "N"), ("_s", "s"))
+# Fields whose name has no unit suffix, or a name that reads wrong without it.
+_NAMED = {"wall_s": ("wall_clock", "s"), "kp": ("kp", "1/s²"), "kd": ("kd", "1/s"), "kn": ("kn", "1/s")}
+
+
 def _clean(value: Any) -> Any:
     """JSON-safe: NaN and ±inf become null (JSON has no such numbers), numpy scalars Python ones."""
     if isinstance(value, dict):
@@ -93,28 +109,89 @@ def _clean(value: Any) -> Any:
     return value
 
 
+def _shown(value: Any) -> str:
+    if value is None:
+        return "n/a"
+    if isinstance(value, bool):
+        return "yes" if value else "no"
+    if isinstance(value, float):
+        return f"{value:.4g}"
+    if isinstance(value, dict):
+        return ", ".join(f"{k} {v}" for k, v in value.items()) or "none"
+    if isinstance(value, list):
+        return "; ".join(str(v) for v in value) or "none"
+    return str(value)
+
+
+def plain_lines(out: dict[str, Any]) -> list[str]:
+    """The JSON object as ``name  value unit`` lines: errors in mm, forces in N, times in s."""
+    rows = []
+    for key, value in out.items():
+        name, unit = _NAMED.get(key, (key, ""))
+        for suffix, label in _UNITS:
+            if key not in _NAMED and key.endswith(suffix):
+                name, unit = key[: -len(suffix)], label
+                break
+        if key in _MILLIMETRES:
+            unit = "mm"
+            value = None if value is None else 1e3 * value
+        text = _shown(value)
+        rows.append((name, f"{text} {unit}" if unit and value is not None else text))
+    width = max(len(name) for name, _ in rows)
+    return [f"{name:<{width}}  {text}" for name, text in rows]
+
+
+def _plot_suffixes() -> set[str]:
+    from matplotlib.backend_bases import FigureCanvasBase
+
+    return {"", *(f".{ext}" for ext in FigureCanvasBase.get_supported_filetypes())}
+
+
+def _check(args: argparse.Namespace, options: dict[str, Any]) -> None:
+    """Every check that needs no run, with messages naming the flags (ScenarioError, exit 2)."""
+    from sim.run_limits import check_run
+    from sim.runner import RUN_OPTIONS
+    from sim.scenarios import apply_options, check_controller, get_scenario
+    from symbolic.robot import load_robot
+
+    scenario = apply_options(get_scenario(args.scenario), labels=LABELS,
+                             **{k: v for k, v in options.items() if k not in RUN_OPTIONS})
+    check_controller(args.controller)
+    check_run(scenario, load_robot(args.robot), {k: v for k, v in options.items() if k in RUN_OPTIONS}, labels=LABELS)
+
+
 def run(args: argparse.Namespace) -> int:
     from sim.runner import run_scenario
 
+    from ._paths import output_file
+
+    plot = None if args.plot is None else output_file(args.plot, "--plot", _plot_suffixes())
     options = {dest: getattr(args, flag) for flag, dest in _OPTIONS.items() if getattr(args, flag, None) is not None}
     if args.limits:
         options["servo_limits"] = True
+    _check(args, options)
     result = run_scenario(args.scenario, args.controller, args.robot, **options)
-    if args.plot:
+    out = _clean(result.to_json())
+    # The metrics first: a plot that fails after all must not lose them.
+    if args.json:
+        print(json.dumps(out), flush=True)
+    else:
+        print("\n".join(plain_lines(out)), flush=True)
+    code = 0
+    if plot is not None:
         from sim.plotting import plot_result
 
-        plot_result(result, args.plot, args.robot)
-    out = _clean(result.to_json())
-    if args.json:
-        print(json.dumps(out))
-    else:
-        width = max(len(k) for k in out)
-        for key, value in out.items():
-            print(f"{key:<{width}}  {value}")
+        try:
+            written = plot_result(result, plot, args.robot)
+        except OSError as exc:
+            print(f"combined-control simulate: error: could not write the plot {plot}: {exc}", file=sys.stderr)
+            code = 1
+        else:
+            print(f"wrote the plot {written}", file=sys.stderr if args.json else sys.stdout)
     if result.diverged:
         print(f"combined-control simulate: {result.stop_reason}", file=sys.stderr)
         return EXIT_DIVERGED
     if result.stop_reason:
         print(f"combined-control simulate: {result.stop_reason}", file=sys.stderr)
         return EXIT_STOPPED
-    return 0
+    return code

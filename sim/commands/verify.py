@@ -23,36 +23,60 @@ from typing import Any
 HELP = "identity, dynamic-consistency and stability checks and the paper's proofs; exit 1 if any verdict is unexpected"
 
 
-def _positive_float(text: str) -> float:
+#: Joint speeds up to this (rad/s, m/s): C(q, q̇) q̇ grows as the speed squared and leaves the
+#: float range near 1e154, and no robot's joints move at 10⁶ rad/s.
+MAX_SPEED = 1e6
+#: Random states at most (10 × the default): the float checks keep H, C, Ḣ, J, J̇ and what the
+#: weights derive from them for every state, ~7 kB and ~1 ms a state on the paper robot (n = 7),
+#: so 10⁵ take ~0.7 GB and two minutes (more for a larger robot).
+MAX_SAMPLES = 100_000
+#: Lyapunov configurations at most (10 × the default): each costs n Ḣ evaluations and an
+#: eigensolve per speed-box vertex, ~3 ms on the paper robot, so 2·10⁴ take about a minute.
+MAX_LYAPUNOV_STATES = 20_000
+
+
+def _speed(text: str) -> float:
     try:
         value = float(text)
     except ValueError:
-        raise argparse.ArgumentTypeError(f"must be a positive number, got {text!r}") from None
-    if not (math.isfinite(value) and value > 0):
-        raise argparse.ArgumentTypeError(f"must be a positive finite number, got {text!r}")
+        raise argparse.ArgumentTypeError(f"must be a positive number, got {text[:40]!r}") from None
+    if not (math.isfinite(value) and 0 < value <= MAX_SPEED):
+        raise argparse.ArgumentTypeError(f"must be a positive finite number up to {MAX_SPEED:g} (rad/s, m/s), got {text[:40]!r}")
     return value
 
 
-def _positive_int(text: str) -> int:
+def _integer(text: str, low: int, high: int | None, what: str) -> int:
     try:
         value = int(text)
     except ValueError:
-        raise argparse.ArgumentTypeError(f"must be a positive integer, got {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be a positive integer, got {text!r}")
+        raise argparse.ArgumentTypeError(f"must be {what}, got {text[:40]!r}") from None
+    if value < low or (high is not None and value > high):
+        raise argparse.ArgumentTypeError(f"must be {what}, got {text[:40]!r}")
     return value
+
+
+def _samples(text: str) -> int:
+    return _integer(text, 1, MAX_SAMPLES, f"a positive integer up to {MAX_SAMPLES}")
+
+
+def _lyapunov_states(text: str) -> int:
+    return _integer(text, 1, MAX_LYAPUNOV_STATES, f"a positive integer up to {MAX_LYAPUNOV_STATES}")
+
+
+def _seed(text: str) -> int:
+    return _integer(text, 0, None, "an integer >= 0 (a NumPy seed)")
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--robot", default="paper", help="a shipped robot's name or a robot file's path (default: paper)")
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout and nothing else there")
-    p.add_argument("--speed", type=_positive_float, default=1.0, metavar="S",
-                   help="joint speeds up to S (rad/s, m/s) in the sampled states and the K_n bounds (default 1.0)")
-    p.add_argument("--samples", type=_positive_int, default=None, metavar="N",
-                   help="random float states (default 10000; near-singular states are added)")
-    p.add_argument("--lyapunov-states", type=_positive_int, default=None, metavar="N",
-                   help="configurations for the K_n bounds (default 2000)")
-    p.add_argument("--seed", type=int, default=0, help="seed of every sampled state (default 0)")
+    p.add_argument("--speed", type=_speed, default=1.0, metavar="S",
+                   help=f"joint speeds up to S (rad/s, m/s) in the sampled states and the K_n bounds (default 1.0, at most {MAX_SPEED:g})")
+    p.add_argument("--samples", type=_samples, default=None, metavar="N",
+                   help=f"random float states (default 10000, at most {MAX_SAMPLES}; near-singular states are added)")
+    p.add_argument("--lyapunov-states", type=_lyapunov_states, default=None, metavar="N",
+                   help=f"configurations for the K_n bounds (default 2000, at most {MAX_LYAPUNOV_STATES})")
+    p.add_argument("--seed", type=_seed, default=0, help="seed of every sampled state, an integer >= 0 (default 0)")
     p.add_argument("--states", action="store_true",
                    help="with --json, add worst_state, largest_residual, largest_state and note to each check")
     p.add_argument("--no-proofs", action="store_true", help="skip proofs.run_all()")
