@@ -18,6 +18,10 @@ def run(args: argparse.Namespace) -> int:
     from numeric.derive_all import derive_all
     from symbolic.robot import load_robot
 
+    from ._paths import output_dir
+
+    if args.out is not None:
+        output_dir(args.out, "--out")  # before the derivation, which takes seconds to minutes
     spec = load_robot(args.robot)
     start = time.perf_counter()
     # Into the cache or --out: never into the installed package, even for a shipped robot.

@@ -2,12 +2,14 @@
 
 Exit codes: 0 the report was written and every run and judgement completed (whatever the
 verdicts: a claim that does not hold is a result); 1 the report was written but some run
-raised or some claim could not be evaluated (both are listed in the report); 2 bad input.
+raised or some claim could not be evaluated (both are listed in the report); 2 bad input (an unknown
+scenario, a bad worker count, an output folder that cannot be written: checked before any run).
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 
 HELP = "run every paper scenario with every controller it compares; write report.md (figures) and claims.json (verdicts)"
@@ -22,9 +24,27 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--no-sweeps", action="store_true", help="skip the sensitivity sweeps and the linear analysis")
 
 
+def _check(args: argparse.Namespace) -> None:
+    """The output folder and the worker count, before the first of many minutes of runs."""
+    from symbolic.errors import ScenarioError
+
+    from ._paths import output_dir, output_file
+
+    cap = max(2, os.cpu_count() or 1)
+    if not 1 <= args.workers <= cap:
+        raise ScenarioError(f"--workers must be a positive integer, got {args.workers} (1 to {cap}: more processes than "
+                            "this machine's cores only cost memory, each holds MuJoCo and the models)")
+    out = output_dir(args.out, "--out")
+    if out.is_dir():  # what it holds already must be replaceable too
+        output_dir(out / "figures", "--out")
+        for name in ("report.md", "claims.json"):
+            output_file(out / name, "--out")
+
+
 def run(args: argparse.Namespace) -> int:
     from sim.reproduce import reproduce
 
+    _check(args)
     names = None if args.scenarios is None else tuple(s.strip() for s in args.scenarios.split(",") if s.strip())
 
     def progress(key: str, wall: float, done: int, total: int) -> None:
