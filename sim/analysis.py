@@ -30,7 +30,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
-from .plotting import save_figure
+from .plotting import Figure, save_figure
 from .runset import RunSpec, Runs, finite
 
 if TYPE_CHECKING:
@@ -38,7 +38,7 @@ if TYPE_CHECKING:
 
 __all__ = [
     "ENVELOPE_TOL", "LYAPUNOV_KN", "LYAPUNOV_SERVO_HZ", "STEP_FORCE_N", "STEP_SERVO_HZ", "STIFF_SERVO_HZ",
-    "analyse", "force_from_error", "lyapunov_check", "plot_analysis", "step_check", "tasks",
+    "analyse", "force_from_error", "lyapunov_check", "lyapunov_quantity", "plot_analysis", "step_check", "tasks",
 ]
 
 Array = NDArray[np.float64]
@@ -220,7 +220,7 @@ def lyapunov_check(result: "SimResult", model: Any) -> dict[str, Any]:
     fit = live & (t <= t[0] + FIT_WINDOW_S)
     rate = float(-np.polyfit(t[fit] - t[0], np.log(v[fit]), 1)[0]) if fit.sum() >= 3 else math.nan
     sup = float(np.max(s["bound"]))
-    return {"kn": sc.kn, "servo_hz": sc.servo.bandwidth_hz, "v_after_push": float(v[0]), "sup_null_bound": sup,
+    return {"kn": sc.kn, "servo_hz": sc.servo.bandwidth_hz, "weight": sc.weight, "v_after_push": float(v[0]), "sup_null_bound": sup,
             "above_bound": bool(sc.kn > sup), "guaranteed_rate": 2.0 * (sc.kn - sup), "ideal_rate": 2.0 * sc.kn,
             "measured_rate": rate, "max_v_over_envelope": ratio,
             "within_envelope": bool(ratio <= 1.0 + ENVELOPE_TOL) if math.isfinite(ratio) else None,
@@ -259,8 +259,18 @@ def _json_safe(x: Any) -> Any:
     return x
 
 
-def plot_analysis(runs: Runs, model: Any, outdir: Path) -> list[Path]:
-    """Figures: measured vs Eq. 19 (torque, combined stiff); discrepancy vs servo; v(t) vs envelope."""
+def lyapunov_quantity(weights: "set[str] | list[str]") -> str:
+    """v as the report and the figure name it, with its unit: J under the inertia weight.
+
+    With W = H, v = ½ ė_nᵀ H ė_n is the kinetic energy of the null-space motion (J); any other
+    weight mixes m/s and rad/s, and v has no single unit.
+    """
+    unit = "J" if set(weights) == {"inertia"} else "units of W (mixed)"
+    return f"v = ½ ė_nᵀ W ė_n [{unit}]"
+
+
+def plot_analysis(runs: Runs, model: Any, outdir: Path) -> list[Figure]:
+    """Figures with captions: measured vs Eq. 19; discrepancy and decay rate vs servo; v(t) vs envelope."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -269,12 +279,13 @@ def plot_analysis(runs: Runs, model: Any, outdir: Path) -> list[Path]:
     from .runset import RunFailure
 
     ok = {k: r for k, r in runs.items() if k.startswith("analysis/") and not isinstance(r, RunFailure) and not r.stop_reason}
-    paths: list[Path] = []
+    figures: list[Figure] = []
+    summary = analyse(runs, model)
     stiff = [k for k in ("analysis/step/torque", f"analysis/step/combined/{STIFF_SERVO_HZ:g}Hz") if k in ok]
     if stiff:
         fig, axes = plt.subplots(1, len(stiff), figsize=(6 * len(stiff), 4), squeeze=False)
         for ax, key in zip(axes[0], stiff):
-            s = _step_series(ok[key], model)  # type: ignore[arg-type]
+            s = _step_series(ok[key], model)
             for j, axis in enumerate("xy"):
                 ax.plot(s["t"], 1e3 * s["measured"][:, j], lw=2, label=f"MuJoCo e_{axis}")
                 ax.plot(s["t"], 1e3 * s["eq19"][:, j], "k--", lw=1, label=f"Eq. 19 e_{axis}")
@@ -282,8 +293,13 @@ def plot_analysis(runs: Runs, model: Any, outdir: Path) -> list[Path]:
                    ylabel="task error [mm]")
             ax.legend(fontsize=7)
         fig.tight_layout()
-        paths.append(save_figure(fig, outdir / "analysis-eq19.png"))
-    summary = analyse(runs, model)
+        found = {r["run"]: r for r in summary["force_step"]}
+        disc = "; ".join(f"{k.split('/', 2)[2]}: {100 * found[k]['discrepancy']:.3g} %" for k in stiff if k in found)
+        figures.append(Figure(save_figure(fig, outdir / "analysis-eq19.png"),
+                              f"Task error after a {STEP_FORCE_N:g} N step force on the tool at t = {STEP_AT_S:g} s, MuJoCo "
+                              "(solid, x and y) against Eq. 19's prediction at the initial configuration (black dashed, "
+                              f"drawn over it), for {' and '.join(k.split('/', 2)[2] for k in stiff)} control"
+                              + (f"; largest discrepancy {disc}" if disc else "") + "."))
     steps = [r for r in summary["force_step"]
              if r["controller"] == "combined" and r["weight"] == "inertia" and r["force_n"] == STEP_FORCE_N]
     lyap = [r for r in summary["lyapunov"] if r["kn"] == LYAPUNOV_KN[0]]
@@ -295,22 +311,31 @@ def plot_analysis(runs: Runs, model: Any, outdir: Path) -> list[Path]:
                   title="Eq. 19 against MuJoCo, combined control")
         if lyap:
             ax[1].semilogx([r["servo_hz"] for r in lyap], [r["measured_rate"] for r in lyap], "o-", label="measured")
-            ax[1].axhline(lyap[0]["ideal_rate"], color="k", ls="--", label="ideal 2 k_n")
-            ax[1].axhline(lyap[0]["guaranteed_rate"], color="r", ls=":", label="guaranteed 2(k_n - bound)")
+            ax[1].axhline(lyap[0]["ideal_rate"], color="k", ls="--", label="ideal 2 K_n")
+            ax[1].axhline(lyap[0]["guaranteed_rate"], color="r", ls=":", label="guaranteed 2(K_n - b)")
             ax[1].legend(fontsize=7)
         ax[1].set(xlabel="platform servo bandwidth [Hz]", ylabel="decay rate of v [1/s]", title=f"v(t), K_n = {LYAPUNOV_KN[0]:g}")
         fig.tight_layout()
-        paths.append(save_figure(fig, outdir / "analysis-servo.png"))
+        figures.append(Figure(save_figure(fig, outdir / "analysis-servo.png"),
+                              f"Left: Eq. 19's discrepancy against the platform servo's bandwidth (combined control, "
+                              f"{STEP_FORCE_N:g} N step, inertia weight; log–log). Right: the fitted decay rate of v after the "
+                              f"push on segment 2 against the servo's bandwidth at K_n = {LYAPUNOV_KN[0]:g}, with the ideal rate "
+                              "2 K_n (dashed) and the rate the bound guarantees, 2(K_n − b) (dotted)."))
     keys = [k for k in sorted(ok) if k.startswith("analysis/lyapunov/")]
     if keys:
+        quantity = lyapunov_quantity({ok[k].scenario_record.weight for k in keys})
         fig, ax = plt.subplots(figsize=(7, 4.5))
         for key in keys:
-            s = _lyapunov_series(ok[key], model)  # type: ignore[arg-type]
+            s = _lyapunov_series(ok[key], model)
             line, = ax.semilogy(s["t"], s["v"], lw=1.5, label=key.split("/", 2)[2])
             ax.semilogy(s["t"], s["envelope"], ls=":", color=line.get_color(), lw=1)
-        ax.set(xlabel="t [s]", ylabel="v = 1/2 e_n^T W e_n", title="v(t) (solid) and the K_n bound's envelope (dotted)")
+        ax.set(xlabel="t [s]", ylabel=quantity, title="v(t) (solid) and the K_n bound's envelope (dotted)")
         ax.set_ylim(bottom=1e-12)
         ax.legend(fontsize=7)
         fig.tight_layout()
-        paths.append(save_figure(fig, outdir / "analysis-lyapunov.png"))
-    return paths
+        figures.append(Figure(save_figure(fig, outdir / "analysis-lyapunov.png"),
+                              f"The null-space Lyapunov function {quantity} after the {PULSE_N:g} N push on segment 2 "
+                              f"(t = {PULSE_ON_S:g}–{PULSE_OFF_S:g} s), solid, and the envelope Eq. 17 gives it along the run, "
+                              "dotted in the same colour, per K_n and servo bandwidth (legend: kn<K_n>/<bandwidth>); log "
+                              "scale, cut at 1e-12."))
+    return figures

@@ -9,6 +9,7 @@ Matplotlib runs headless (Agg); nothing here is needed by a simulation.
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Sequence
 
@@ -22,9 +23,73 @@ if TYPE_CHECKING:
 
     from .runner import SimResult
 
-__all__ = ["arm_points", "plot_result", "plot_top_view", "save_figure"]
+__all__ = [
+    "OVERLAP_FRACTION", "Figure", "arm_points", "error_axis", "lying_under", "plot_result", "plot_top_view", "save_figure",
+]
 
 Array = NDArray[np.float64]
+
+#: Two curves "lie on top of each other" when, wherever both are drawn, they are never further apart
+#: than this fraction of the axis height (about 3 pixels of a 300-pixel axis): the one drawn first
+#: cannot be told from the one drawn over it, so the legend and the caption say so.
+OVERLAP_FRACTION = 0.01
+#: An error axis turns logarithmic when the largest curve's peak is this many times the smallest's.
+LOG_RATIO = 100.0
+#: On a log axis, each curve's lowest this-fraction of positive samples may fall below the axis
+#: (start-up zeros, rounding-level dips); the rest of every curve is inside it.
+LOG_TAIL = 0.05
+
+
+@dataclass(frozen=True)
+class Figure:
+    """A written figure and the caption the report prints under it (what it shows, in words)."""
+
+    path: Path
+    caption: str
+
+
+def error_axis(curves: Sequence[Array]) -> tuple[str, float, float]:
+    """The y scale and limits that show every curve: ``("linear" | "log", bottom, top)``.
+
+    Linear from 0 unless the peaks differ by more than :data:`LOG_RATIO`; then logarithmic,
+    with the bottom below all but the lowest :data:`LOG_TAIL` of *every* curve's positive
+    samples (a bottom tied to the largest peak alone hides a small curve under a diverged one).
+    """
+    finite = [c[np.isfinite(c)] for c in curves]
+    peaks = [float(c.max()) for c in finite if c.size and c.max() > 0]
+    if not peaks:
+        return "linear", 0.0, 1.0
+    top = max(peaks)
+    if top <= LOG_RATIO * min(peaks):
+        return "linear", 0.0, 1.05 * top
+    lows = [float(np.quantile(c[c > 0], LOG_TAIL)) for c in finite if (c > 0).any()]
+    return "log", 0.5 * min(lows), 2.0 * top
+
+
+def lying_under(ts: Sequence[Array], curves: Sequence[Array], scale: str, bottom: float, top: float) -> dict[int, int]:
+    """Which curves are hidden under a later one: ``{i: j}``, curve i lies under curve j > i.
+
+    Curves are drawn in order, each over the ones before; i lies under j when, on their common
+    times, they never differ by more than :data:`OVERLAP_FRACTION` of the axis height (measured
+    in log10 on a log axis, with values clipped to the axis).
+    """
+
+    def shown(y: Array) -> Array:
+        y = np.clip(y, bottom, top)
+        return np.log10(y) if scale == "log" else y
+
+    height = math.log10(top / bottom) if scale == "log" else top - bottom
+    out: dict[int, int] = {}
+    for i in range(len(curves)):
+        for j in range(i + 1, len(curves)):  # the last one that covers i is the one seen
+            n = min(len(ts[i]), len(ts[j]))
+            if n < 2 or not np.allclose(ts[i][:n], ts[j][:n]):
+                continue
+            a, b = curves[i][:n], curves[j][:n]
+            both = np.isfinite(a) & np.isfinite(b)
+            if both.sum() >= 2 and float(np.max(np.abs(shown(a[both]) - shown(b[both])))) <= OVERLAP_FRACTION * height:
+                out[i] = j
+    return out
 
 
 def save_figure(fig: "Any", path: Path, dpi: int = 100) -> Path:
@@ -52,6 +117,25 @@ def arm_points(spec: RobotSpec, q: Array) -> Array:
 
 def _instants(result: "SimResult", count: int) -> list[int]:
     return sorted({int(round(i)) for i in np.linspace(0, len(result.t) - 1, count)})
+
+
+#: Instants whose tool points are closer than this fraction of the view share one time label
+#: (a held tool point would otherwise stack "0 s", "33.7 s", … into one unreadable blot).
+TIME_LABEL_SPACING = 0.06
+
+
+def _time_labels(tips: Sequence[tuple[Array, float, float]], spacing: float) -> list[tuple[Array, list[float], float]]:
+    """Group (tool point, time, shade) by nearness: one (point, times, darkest shade) per group."""
+    groups: list[tuple[Array, list[float], list[float]]] = []
+    for at, t, shade in tips:
+        for g in groups:
+            if float(np.linalg.norm(g[0] - at)) < spacing:
+                g[1].append(t)
+                g[2].append(shade)
+                break
+        else:
+            groups.append((at, [t], [shade]))
+    return [(at, times, max(shades)) for at, times, shades in groups]
 
 
 def plot_top_view(ax: "Axes", result: "SimResult", spec: RobotSpec, instants: Sequence[int] | None = None) -> None:
@@ -87,6 +171,7 @@ def plot_top_view(ax: "Axes", result: "SimResult", spec: RobotSpec, instants: Se
             ax.annotate(f"F = {math.hypot(*f.force):.3g} N", at - scale * np.asarray(f.force), color="tab:red", fontsize=8)
     shades = np.linspace(0.3, 1.0, len(idx))
     radius = spec.platform.radius
+    tips: list[tuple[Array, float, float]] = []
     for shade, i in zip(shades, idx):
         q = result.q[i]
         if not np.isfinite(q).all():
@@ -96,7 +181,10 @@ def plot_top_view(ax: "Axes", result: "SimResult", spec: RobotSpec, instants: Se
         ax.plot([pts[0, 0], pts[0, 0] + radius * math.cos(q[2])], [pts[0, 1], pts[0, 1] + radius * math.sin(q[2])],
                 color="tab:purple", alpha=shade, lw=0.8)
         ax.plot(pts[1:, 0], pts[1:, 1], "-o", color="tab:orange", alpha=shade, lw=2, ms=3)
-        ax.annotate(f"{result.t[i]:.3g} s", pts[-1], fontsize=7, alpha=shade)
+        tips.append((pts[-1], float(result.t[i]), float(shade)))
+    for at, times, shade in _time_labels(tips, TIME_LABEL_SPACING * float(np.max(hi - lo))):
+        ax.annotate(", ".join(f"{t:.3g}" for t in times) + " s", (float(at[0]), float(at[1])), fontsize=7, alpha=shade,
+                    xytext=(3, 3), textcoords="offset points")
     ax.set_aspect("equal")
     ax.set_xlim(lo[0], hi[0])
     ax.set_ylim(lo[1], hi[1])

@@ -22,7 +22,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from .plotting import save_figure
+from .plotting import Figure, save_figure
 from .runset import RunFailure, RunSpec, Runs, finite
 
 if TYPE_CHECKING:
@@ -154,14 +154,14 @@ def summarise(runs: Runs) -> dict[str, Any]:
     return out
 
 
-def plot_sensitivity(summary: dict[str, Any], outdir: Path) -> list[Path]:
-    """Figures: AIAE against mass scale; AIAE and μ against servo bandwidth and delay."""
+def plot_sensitivity(summary: dict[str, Any], outdir: Path) -> list[Figure]:
+    """Figures with captions: AIAE against mass scale; AIAE and μ against servo bandwidth and delay."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    paths = []
+    figures = []
     if summary["mass"]:
         fig, ax = plt.subplots(figsize=(7, 4.5))
         for name, rows in summary["mass"].items():
@@ -170,7 +170,13 @@ def plot_sensitivity(summary: dict[str, Any], outdir: Path) -> list[Path]:
         ax.set(xlabel="controller's mass / true mass", ylabel="AIAE [mm]", title="Tracking against model mass error")
         ax.legend(fontsize=7)
         fig.tight_layout()
-        paths.append(save_figure(fig, outdir / "sensitivity-mass.png"))
+        dropped = sorted({name for name, rows in summary["mass"].items() for r in rows
+                          if r.get("diverged") or r.get("aiae_mm") is None})
+        figures.append(Figure(save_figure(fig, outdir / "sensitivity-mass.png"),
+                              "AIAE of each scenario/controller against the controller model's mass scale (every mass and "
+                              "inertia of its model times the scale; the plant keeps the true ones), log scale"
+                              + (f"; runs that diverged or failed are left out ({', '.join(dropped)})" if dropped else "")
+                              + "."))
     if summary["bandwidth"] or summary["delay"]:
         fig, axes = plt.subplots(2, 2, figsize=(11, 7))
         for col, (group, field, label) in enumerate((("bandwidth", "servo_hz", "platform servo bandwidth [Hz]"),
@@ -193,5 +199,13 @@ def plot_sensitivity(summary: dict[str, Any], outdir: Path) -> list[Path]:
                 if ax.get_legend_handles_labels()[0]:
                     ax.legend(fontsize=7)
         fig.tight_layout()
-        paths.append(save_figure(fig, outdir / "sensitivity-servo.png"))
-    return paths
+        diverged = [f"{name} at {r[field]:g} {unit}" for group, field, unit in (("bandwidth", "servo_hz", "Hz"),
+                                                                           ("delay", "delay_steps", "ms"))
+                    for name, rows in summary[group].items() for r in rows if r.get("diverged")]
+        figures.append(Figure(save_figure(fig, outdir / "sensitivity-servo.png"),
+                              "Combined control against the platform servo: AIAE (top) and the mismatch μ of q̈_vc = q̈_v "
+                              f"(bottom, dashed: the limit μ = {ASSUMPTION_TOL:g}) against the servo's bandwidth (left) and "
+                              "its command delay (right, 0 ms drawn at 0.5), log–log"
+                              + (f"; red bands mark runs that diverged ({', '.join(diverged)})" if diverged else "")
+                              + "."))
+    return figures
