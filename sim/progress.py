@@ -15,17 +15,27 @@ first, so counting runs alone would make the first minutes' estimate far too lon
 
 from __future__ import annotations
 
+import shutil
 import sys
 from types import TracebackType
-from typing import TYPE_CHECKING, TextIO
+from typing import Any, TextIO
 
-if TYPE_CHECKING:
-    from tqdm import tqdm
+from tqdm import tqdm
 
 __all__ = ["Progress", "wanted"]
 
 #: tqdm's layout: the share of the work done, the bar, "12/80 runs, last: wall/torque", elapsed < ETA.
-BAR_FORMAT = "{desc}: {percentage:3.0f}%|{bar:20}| {postfix} [{elapsed}<{remaining}]"
+BAR_FORMAT = "{desc}: {percentage:3.0f}%|{bar:20}| {counts} [{elapsed}<{remaining}]"
+
+
+class _CountingBar(tqdm):
+    """A tqdm bar with one more field for :data:`BAR_FORMAT`, ``{counts}`` (tqdm's ``{postfix}`` adds a comma)."""
+
+    counts = ""
+
+    @property
+    def format_dict(self) -> dict[str, Any]:
+        return {**super().format_dict, "counts": self.counts}
 
 
 def wanted(stream: TextIO | None = None, *, asked: bool | None = None, json: bool = False) -> bool:
@@ -69,15 +79,18 @@ class Progress:
         self.unit = unit
         self._stream = sys.stderr if stream is None else stream
         self._enabled = wanted(self._stream) if enabled is None else enabled
-        self._bar: "tqdm[None] | None" = None
+        self._bar: _CountingBar | None = None
         if self._enabled and total > 0:
-            from tqdm import tqdm
-
             # mininterval 0: a task takes seconds, so every completion is worth drawing, and
-            # tqdm's default 0.1 s throttle would drop the fast ones at the end.
-            self._bar = tqdm(total=float(work) if work is not None else float(total), desc=desc, file=self._stream,
-                             bar_format=BAR_FORMAT, mininterval=0.0, miniters=1, dynamic_ncols=True, leave=True)
-            self._bar.set_postfix_str(self._count_text(), refresh=True)
+            # tqdm's default 0.1 s throttle would drop the fast ones at the end. The size from
+            # shutil: a terminal that reports 0 × 0 (script(1), some CI) gets 80 × 24, where tqdm's
+            # own query would hide the bar as if it were below the bottom row.
+            size = shutil.get_terminal_size()
+            self._bar = _CountingBar(total=float(work) if work is not None else float(total), desc=desc,
+                                     file=self._stream, bar_format=BAR_FORMAT, mininterval=0.0, miniters=1, leave=True,
+                                     ncols=size.columns, nrows=size.lines)
+            self._bar.counts = self._count_text()
+            self._bar.refresh()
 
     def _count_text(self, label: str = "") -> str:
         text = f"{self.count}/{self.total} {self.unit}"
@@ -87,7 +100,7 @@ class Progress:
         """One task finished (``label`` names it; ``work`` its cost, if the bar was given ``work``)."""
         self.count += 1
         if self._bar is not None:
-            self._bar.set_postfix_str(self._count_text(label), refresh=False)
+            self._bar.counts = self._count_text(label)
             self._bar.update(work)
 
     def close(self) -> None:

@@ -13,12 +13,12 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable
 
 from symbolic.errors import ScenarioError
 
 from .claims import ClaimResult, evaluate, paper_runs
-from .report import ReportInputs, write_report
+from .plotting import Figure
+from .report import FIGURES, ReportInputs, scenario_figures, write_report
 from .runset import RunFailure, RunSpec, run_all
 
 __all__ = ["ReproduceResult", "plan", "reproduce"]
@@ -72,7 +72,7 @@ def reproduce(
     scenarios: "tuple[str, ...] | None" = None,
     workers: int = 2,
     sweeps: bool = True,
-    progress: Callable[[str, float, int, int], None] | None = None,
+    progress: bool | None = None,
 ) -> ReproduceResult:
     """Run everything and write ``out/report.md``, ``out/claims.json`` and ``out/figures/``.
 
@@ -83,7 +83,12 @@ def reproduce(
         scenarios: the scenarios to run (default all); claims needing others are ``not comparable``.
         workers: worker processes (1: everything in this process).
         sweeps: also run the sensitivity sweeps and the linear analysis.
-        progress: called after each run as ``progress(key, wall_s, done, total)``.
+        progress: draw the runs' progress on stderr as they finish (:class:`sim.progress.Progress`);
+            ``None``: only when stderr is a terminal.
+
+    Returns:
+        What was written; its ``wall_s`` is the total the report states (everything but writing
+        the two text files, which the report cannot time).
 
     Raises:
         ScenarioError: an unknown scenario, or a bad ``workers``.
@@ -91,23 +96,29 @@ def reproduce(
     from numeric import load_model
 
     from . import analysis, sensitivity
+    from .progress import Progress
 
     start = time.perf_counter()
     names = _scenarios(scenarios)
-    runs, walls = run_all(plan(names, quick, sweeps), workers=workers, progress=progress)
+    specs = plan(names, quick, sweeps)
+    cost = {s.key: s.cost for s in specs}
+    with Progress(len(cost), "reproduce", unit="runs", enabled=progress, work=sum(cost.values())) as bar:
+        runs, walls = run_all(specs, workers=workers, progress=lambda key, *_: bar.done(key, cost[key]))
     main = {k: r for k, r in runs.items() if not k.startswith(("sensitivity/", "analysis/"))}
     claims = evaluate(main, quick=quick)
     outdir = Path(out)
     sens = an = None
-    figures: list[Path] = []
+    figures: list[Figure] = []
     if sweeps:
         model = load_model("paper")
         sens = sensitivity.summarise(runs)
         an = analysis.analyse(runs, model)
-        figures = sensitivity.plot_sensitivity(sens, outdir / "figures") + analysis.plot_analysis(runs, model, outdir / "figures")
+        figures = sensitivity.plot_sensitivity(sens, outdir / FIGURES) + analysis.plot_analysis(runs, model, outdir / FIGURES)
+    scen_figs = scenario_figures(runs, names, outdir / FIGURES)
+    # One clock for both totals: the command line prints the number the report states.
+    total = time.perf_counter() - start
     inputs = ReportInputs(runs=runs, walls=walls, claims=claims, sensitivity=sens, analysis=an, quick=quick, scenarios=names,
-                          workers=workers, total_wall_s=0.0, figures=figures)
-    inputs.total_wall_s = time.perf_counter() - start
+                          workers=workers, total_wall_s=total, figures=figures, scenario_figures=scen_figs)
     report, cj = write_report(inputs, outdir)
     return ReproduceResult(report, cj, claims, [k for k, r in runs.items() if isinstance(r, RunFailure)],
-                           [c.id for c in claims if c.error], len(runs), time.perf_counter() - start)
+                           [c.id for c in claims if c.error], len(runs), total)

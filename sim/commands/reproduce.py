@@ -47,11 +47,10 @@ def run(args: argparse.Namespace) -> int:
     _check(args)
     names = None if args.scenarios is None else tuple(s.strip() for s in args.scenarios.split(",") if s.strip())
 
-    def progress(key: str, wall: float, done: int, total: int) -> None:
-        print(f"[{done}/{total}] {key} ({wall:.1f} s)", file=sys.stderr, flush=True)
-
+    # progress=None: a bar on stderr only when it is a terminal (sim.progress.wanted); a --progress
+    # or --json option would pass True / False here.
     res = reproduce(args.out, quick=args.quick, scenarios=names, workers=args.workers, sweeps=not args.no_sweeps,
-                    progress=progress)
+                    progress=None)
     width = max((len(c.id) for c in res.claims), default=10)
     for c in res.claims:
         print(f"{c.id:<{width}}  {c.verdict}")
