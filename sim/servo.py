@@ -23,6 +23,7 @@ controller has); force limits are MuJoCo's joint ``actuatorfrcrange`` (set by th
 from __future__ import annotations
 
 import math
+from collections import deque
 from dataclasses import dataclass
 from typing import Sequence
 
@@ -159,7 +160,9 @@ class CommandPath:
         self.k = 0
         self.held = np.zeros(3)
         self.last = np.zeros(3)  # the last command that left the limiter
-        self.fifo = [np.zeros(3) for _ in range(self.servo.delay_steps)]
+        # A deque: each command sample moves the line by one in O(1) (a list's pop(0) moves all of
+        # it, hours for the longest delays sim.run_limits admits).
+        self.fifo: deque[Array] = deque(np.zeros(3) for _ in range(self.servo.delay_steps))
         self.limited = 0
 
     def __call__(self, u: Array) -> Array:
@@ -173,7 +176,7 @@ class CommandPath:
             cmd = self._limit(cmd)
         if self.fifo:
             self.fifo.append(cmd)
-            cmd = self.fifo.pop(0)
+            cmd = self.fifo.popleft()
         self.held = cmd
         return cmd
 

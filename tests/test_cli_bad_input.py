@@ -267,3 +267,21 @@ def test_a_plot_that_fails_after_the_run_keeps_the_metrics(
     assert code == 1
     assert np.isfinite(json.loads(captured.out)["aiae_m"])
     assert "could not write the plot" in captured.err and "No space left" in captured.err
+
+
+def test_the_longest_admitted_command_delay_costs_no_more_per_step_than_a_short_one() -> None:
+    import time
+
+    from sim.servo import CommandPath, VelocityServo
+
+    spec = load_robot("paper")
+    walls: list[float] = []
+    for delay in (1, 10**6):  # 10⁶ samples: within the limits (a 1000 s run at 1 kHz)
+        path = CommandPath(VelocityServo(delay_steps=delay), spec, 1000.0)
+        u = np.ones(3)
+        start = time.perf_counter()
+        for _ in range(20_000):
+            path(u)
+        walls.append(time.perf_counter() - start)
+    # A list's pop(0) moved the whole line every sample: ~100 times slower at 10⁶.
+    assert walls[1] < 10 * walls[0] + 0.5, walls
