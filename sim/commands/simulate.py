@@ -38,7 +38,12 @@ _OPTIONS = {
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
+    from sim.run_limits import MAX_PHYSICS_STEPS, MAX_RUN_BYTES
     from sim.scenarios import CONTROLLERS, SCENARIOS
+
+    p.epilog = (f"Every value is checked before the run (exit 2, naming the flag): a run may take at most "
+                f"{MAX_PHYSICS_STEPS:.0e} physics steps (--duration × --rate × --substeps) and preallocate "
+                f"{MAX_RUN_BYTES / 2**30:g} GiB (see sim.run_limits).")
 
     p.add_argument("--scenario", required=True, metavar="S", help=f"one of: {', '.join(SCENARIOS)}")
     p.add_argument("--controller", required=True, metavar="C", help=f"one of: {', '.join(CONTROLLERS)}")
