@@ -165,8 +165,11 @@ def _submit(client: "Client", todo: Sequence[Run], table: SweepTable, retries: i
             run = by_key[str(future.key)]
             if future.status == "finished":
                 table.append(future.result())
-            else:
-                failures.append(RunFailure(run.run_id, run.label, f"{type(future.exception()).__name__}: {future.exception()}"))
+            elif future.status == "error":
+                exc = future.exception()
+                failures.append(RunFailure(run.run_id, run.label, f"{type(exc).__name__}: {exc}"))
+            else:  # cancelled: the client lost its scheduler
+                failures.append(RunFailure(run.run_id, run.label, f"the run was {future.status} (the scheduler went away)"))
             bar.done(_label(run, todo))
             future.release()  # the scheduler may forget it: a 10⁴-run sweep keeps no results around
     return failures

@@ -227,7 +227,8 @@ class Run:
     @property
     def label(self) -> str:
         """``kp=100, kd=20`` (or the controller) for progress and messages."""
-        return ", ".join(f"{k}={v}" for k, v in self.options) or f"{self.scenario}/{self.controller}"
+        return ", ".join(f"{k}={v:.4g}" if isinstance(v, float) else f"{k}={v}" for k, v in self.options) \
+            or f"{self.scenario}/{self.controller}"
 
 
 def _typed(name: str, value: Any) -> Any:
