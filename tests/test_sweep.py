@@ -137,6 +137,33 @@ def test_a_worker_killed_mid_sweep_loses_no_run_and_writes_none_twice(tmp_path, 
     assert lost <= set(ids), "the killed worker's runs were not redone"
 
 
+def test_a_run_that_raises_on_its_worker_is_a_failure_without_a_row(tmp_path, cluster):
+    from distributed import Client
+
+    from sim.sweep import Run, SweepTable
+    from sim.sweep.engine import _submit
+
+    good, _ = plan_runs("small-circle", "combined", grid={"kp": [100.0]}, fixed=SHORT)
+    bad = Run("no-such-scenario", "combined", "paper", (("kp", 100.0),))  # never checked: raises on the worker
+    out = tmp_path / "f.csv"
+    with Client(cluster) as client, SweepTable(out, columns_for(("kp", "duration_s"))) as table:
+        failures = _submit(client, [*good, bad], table, retries=1, progress=False)
+    (failure,) = failures
+    assert failure.run_id == bad.run_id and failure.error.startswith("ScenarioError: ") and "no-such-scenario" in failure.error
+    assert _ids(out) == [good[0].run_id]
+
+
+def test_a_table_being_written_by_one_sweep_is_refused_to_another(tmp_path):
+    from sim.sweep import SweepTable
+
+    columns = columns_for(("kp",))
+    with SweepTable(tmp_path / "t.csv", columns):
+        with pytest.raises(SweepError, match="being written by another sweep"):
+            SweepTable(tmp_path / "t.csv", columns)
+    with SweepTable(tmp_path / "t.csv", columns) as table:  # released on close
+        assert table.rows_before == 0
+
+
 # ----------------------------------------------------------------------------- --scheduler
 def _stop(proc: subprocess.Popen[bytes]) -> None:
     """End a process this test started, and its children (its own session)."""
