@@ -150,6 +150,8 @@ def apply_options(scenario: Scenario, *, labels: Mapping[str, str] | None = None
         changes["arm_servo"] = _servo(scenario.arm_servo or VelocityServo(bandwidth_hz=50.0), arm_changes, ARM_SERVO_OPTIONS, label)
     if "force" in opts:
         f = _number(label("force"), opts.pop("force"), unit=" N")
+        if not scenario.forces:  # never silently ignored
+            raise ScenarioError(f"option {label('force')}: scenario {scenario.name!r} has no external force")
         changes["forces"] = tuple(replace(s, magnitude=f) for s in scenario.forces)
     if "force_point" in opts:
         point = str(opts.pop("force_point"))
@@ -158,6 +160,8 @@ def apply_options(scenario: Scenario, *, labels: Mapping[str, str] | None = None
         changes["forces"] = tuple(replace(s, point=point) for s in changes.get("forces", scenario.forces))
     if "wall_stiffness" in opts:
         k = _number(label("wall_stiffness"), opts.pop("wall_stiffness"), unit=" N/m")
+        if not scenario.walls:
+            raise ScenarioError(f"option {label('wall_stiffness')}: scenario {scenario.name!r} has no wall")
         changes["walls"] = tuple(replace(w, stiffness=k) for w in scenario.walls)
     if "sonar_noise" in opts:
         noise = _number(label("sonar_noise"), opts.pop("sonar_noise"), strict=False, unit=" m")

@@ -96,6 +96,8 @@ def test_a_bad_simulate_option_exits_2_naming_its_flag_before_the_run(
     ("wall", ["--wall-stiffness", "nan"], "--wall-stiffness", "finite number > 0 N/m"),
     ("obstacles", ["--sonar-noise", "-1"], "--sonar-noise", ">= 0 m"),
     ("obstacles", ["--sonar-noise", "nan"], "--sonar-noise", ">= 0 m"),
+    ("slow-circle", ["--force", "5"], "--force", "has no external force"),
+    ("slow-circle", ["--wall-stiffness", "1000"], "--wall-stiffness", "has no wall"),
 ])
 def test_bad_environment_options_exit_2_naming_their_flag(
     no_work: None, capsys: pytest.CaptureFixture[str], scenario: str, args: list[str], flag: str, valid: str

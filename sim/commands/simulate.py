@@ -84,7 +84,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     r.add_argument("--damping", type=float, help="damped generalized inverse with this λ")
     r.add_argument(
         "--max-condition", type=float,
-        help="stop (exit 4) when J W⁻¹ Jᵀ's condition number exceeds this (default 1/√ε ≈ 6.7e7)",
+        help="stop (exit 4) when J W⁻¹ Jᵀ's condition number exceeds this (default 1e4: 1 %% dexterity, see sim.runner.RUN_MAX_CONDITION)",
     )
     r.add_argument("--record-hz", type=float, help="time-series sampling rate (Hz)")
 
