@@ -1,4 +1,8 @@
-"""Robot files and the symbolic model: SymPy closed forms and CasADi graphs from one chain."""
+"""Robot files and the symbolic model: SymPy closed forms and CasADi graphs from one chain.
+
+The errors are imported at once (they are light); the rest on first use, so that the command
+line starts without SymPy and CasADi.
+"""
 
 from .errors import (
     CacheEntryError,
@@ -15,8 +19,19 @@ from .errors import (
     UntrustedCacheError,
     WeightError,
 )
-from .model import SymbolicModel, closed_form, derive
-from .robot import MAX_LINKS, Link, Platform, RobotSpec, load_robot, robot_from_dict, shipped_robots
+
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:  # the names below are imported on first use (SymPy and CasADi take seconds)
+    from .model import SymbolicModel, closed_form, derive
+    from .robot import MAX_LINKS, Link, Platform, RobotSpec, load_robot, robot_from_dict, shipped_robots
+
+_LAZY = {
+    **dict.fromkeys(("SymbolicModel", "closed_form", "derive"), "symbolic.model"),
+    **dict.fromkeys(
+        ("MAX_LINKS", "Link", "Platform", "RobotSpec", "load_robot", "robot_from_dict", "shipped_robots"), "symbolic.robot"
+    ),
+}
 
 __all__ = [
     "CacheEntryError",
@@ -43,3 +58,18 @@ __all__ = [
     "robot_from_dict",
     "shipped_robots",
 ]
+
+
+def __getattr__(name: str) -> Any:
+    module = _LAZY.get(name)
+    if module is None:
+        raise AttributeError(f"module 'symbolic' has no attribute {name!r}")
+    import importlib
+
+    value = getattr(importlib.import_module(module), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return __all__
