@@ -60,8 +60,10 @@ def test_a_grid_on_a_local_cluster_writes_one_row_a_run_and_its_plots(tmp_path, 
     out = tmp_path / "gains.csv"
     code = main(["sweep", "--scenario", "small-circle", "--controller", "combined", *CLI_GAINS,
                  "--scheduler", cluster, "--out", str(out), "--json"])
-    summary = json.loads(capsys.readouterr().out)
+    captured = capsys.readouterr()
+    summary = json.loads(captured.out)
     assert code == 0, summary
+    assert "runs" not in captured.err  # no progress with --json unless asked
     assert (summary["runs"], summary["ran"], summary["already"], summary["failed"]) == (4, 4, 0, 0)
     assert summary["workers"] == 2
     rows = read_rows(out)

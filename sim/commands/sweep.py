@@ -39,7 +39,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--samples", type=int, metavar="N", help="random draws from the --range dimensions")
     p.add_argument("--range", action="append", default=[], metavar="NAME=LO:HI",
                    help="a sampled dimension: uniform in [LO, HI], log-uniform with log:LO:HI (repeatable)")
-    p.add_argument("--seed", type=int, default=0, metavar="K", help="seed of the --samples draws (default: 0)")
+    p.add_argument("--seed", type=int, default=0, metavar="K", help="seed of the --samples draws (default: 0; the scenario's own seed is --set seed=K or --grid seed=...)")
     p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE", help="an option every run gets (repeatable)")
     p.add_argument("--scheduler", metavar="ADDRESS",
                    help="a running Dask scheduler (tcp://host:8786) whose workers have this package; default: a local cluster")

@@ -6,7 +6,8 @@ by default), a task that raises is retried (``retries``), results arrive as they
 (``as_completed``) -- and the same client code runs on a :class:`distributed.LocalCluster`
 or on a user's own cluster (``dask scheduler`` / ``dask worker``, a batch-system or cloud
 deployment) given its address. On a user's cluster every worker needs this package installed
-(the tasks call :func:`sim.runner.run_scenario` there); nothing is uploaded.
+(the tasks call :func:`sim.runner.run_scenario` there), and a robot given as a file's path
+must be at that path on every worker; nothing is uploaded.
 
 The local cluster has one single-threaded worker process per core: a run is one Python loop
 around MuJoCo, so threads would only contend for the GIL, and a process that dies takes one
