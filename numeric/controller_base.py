@@ -58,11 +58,25 @@ class Command:
     dq_c: Array | None = None
 
 
-def _check_options(period: float, coriolis_velocity: str) -> None:
-    if isinstance(period, bool) or not isinstance(period, (int, float, np.floating)) or not (math.isfinite(period) and period > 0):
-        raise GainError(f"period is {period!r}; the control period must be a finite number of seconds > 0")
+def _positive(value: Any, rule: str) -> float:
+    """``value`` as a float if it is a finite real number > 0 (not a bool); GainError otherwise."""
+    if isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(value, bool):
+        try:
+            x = float(value)
+        except OverflowError:  # an int beyond float range
+            x = math.inf
+        if math.isfinite(x) and x > 0:
+            return x
+    raise GainError(f"{rule}, got {value!r}")
+
+
+def _check_options(period: float, coriolis_velocity: str, resync: bool = False) -> None:
+    _positive(period, "the control period must be a finite number of seconds > 0")
     if coriolis_velocity not in CORIOLIS_VELOCITIES:
         raise ScenarioError(f"coriolis_velocity is {coriolis_velocity!r}; choose one of {CORIOLIS_VELOCITIES}")
+    # A flag: True/False (0/1 from a table are taken too); anything else is a mistake, not truthy.
+    if not (isinstance(resync, (bool, np.bool_)) or (isinstance(resync, (int, np.integer)) and resync in (0, 1))):
+        raise ScenarioError(f"resync is {resync!r}; it must be True or False")
 
 
 def _as_weight(weight: "Weight | str", k: float | None) -> Weight:

@@ -256,7 +256,7 @@ class GeneratedCombinedLaw:
     ) -> None:
         from .controller_base import CORIOLIS_VELOCITIES, _check_options  # one place for the option rules
 
-        _check_options(period, coriolis_velocity)
+        _check_options(period, coriolis_velocity, resync)
         max_condition = check_max_condition(max_condition)  # before the library is built
         if weight == "scaled" and not (np.isfinite(k) and k > 0):
             raise WeightError(f"scaled weight: k must be a finite number > 0, got k={k!r}")

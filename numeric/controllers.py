@@ -55,8 +55,8 @@ def controller_model(robot: "str | RobotSpec | Any", mass_scale: float = 1.0, ba
         backend: passed to :func:`numeric.load_model`.
     """
     spec = load_robot(robot)
-    if mass_scale == 1.0:
-        return load_model(spec, backend)
+    if isinstance(mass_scale, (int, float)) and not isinstance(mass_scale, bool) and mass_scale == 1.0:
+        return load_model(spec, backend)  # anything else is checked by with_scaled_masses
     scaled = spec.with_scaled_masses(mass_scale)
     return load_model(scaled, backend)
 
@@ -154,7 +154,7 @@ class CombinedController:
         k: float | None = None, coriolis_velocity: str = "commanded", resync: bool = False,
         damping: float | None = None, max_condition: float = MAX_CONDITION, backend: str = "auto",
     ) -> None:
-        _check_options(period, coriolis_velocity)
+        _check_options(period, coriolis_velocity, resync)
         self.law = _AccelerationLaw(model, _as_weight(weight, k), gains, damping, max_condition)
         self.period, self.coriolis_velocity, self.resync = float(period), coriolis_velocity, bool(resync)
         self._gen = _generated(
@@ -213,7 +213,7 @@ def make_controller(name: str, model: NumericModel, **options: Any) -> Controlle
         ScenarioError: an unknown controller name, or an option that controller does not take.
     """
     classes = {"velocity": VelocityController, "torque": TorqueController, "combined": CombinedController, "fixed": FixedArmController}
-    if name not in classes:
+    if not isinstance(name, str) or name not in classes:
         raise ScenarioError(f"unknown controller {name!r}; known controllers: {', '.join(CONTROLLERS)}")
     try:
         return classes[name](model, **options)  # type: ignore[no-any-return]

@@ -9,7 +9,7 @@ import numpy as np
 from symbolic.errors import GainError, StateError
 
 from .control_laws import Gains, Reference, check_reference, velocity_law
-from .controller_base import Array, Command, _AccelerationLaw, _as_weight, _check_options, _state
+from .controller_base import Array, Command, _AccelerationLaw, _as_weight, _check_options, _positive, _state
 from .model import NumericModel
 from .projectors import MAX_CONDITION, projection
 from .velocity_loops import VelocityLoopGains, VelocityPID
@@ -44,7 +44,8 @@ class VelocityController:
         self.law = _AccelerationLaw(model, _as_weight(weight, k), gains, damping, max_condition)
         if loops is not None and (not isinstance(loops, VelocityLoopGains) or loops.size != model.n):
             raise GainError(f"loops must be VelocityLoopGains with {model.n} joints (every joint has a loop), got {loops!r}")
-        self.period, self.loops, self.bandwidth_hz = float(period), loops, bandwidth_hz
+        self.bandwidth_hz = _positive(bandwidth_hz, "bandwidth_hz, the tuned loops' bandwidth, must be a finite number of Hz > 0")
+        self.period, self.loops = float(period), loops
         self.pid: VelocityPID | None = None if loops is None else VelocityPID(loops, period)
 
     def _evaluate(self, q: Any, ref: Reference) -> tuple[Array, Array, Array]:

@@ -31,11 +31,18 @@ from hypothesis import HealthCheck, example, given, settings
 from numeric import load_model
 from numeric.control_laws import Gains, Reference
 from numeric.controller_codegen import GeneratedCombinedLaw
-from numeric.controllers import CombinedController, FixedArmController, TorqueController, VelocityController
+from numeric.controllers import (
+    CombinedController,
+    FixedArmController,
+    TorqueController,
+    VelocityController,
+    controller_model,
+    make_controller,
+)
 from numeric.projectors import MAX_DAMPING, generalized_inverse, null_space_projector, project, projection
 from numeric.weights import MatrixWeight, ScaledWeight, weight_by_name
 from symbolic import RobotFileError, load_robot, robot_from_dict
-from symbolic.errors import CombinedControlError, GainError, SingularityError, StateError, WeightError
+from symbolic.errors import CombinedControlError, GainError, ScenarioError, SingularityError, StateError, WeightError
 from symbolic.model import derive
 from symbolic.robot import MAX_FILE_BYTES
 
@@ -306,6 +313,45 @@ def test_a_bad_damping_is_refused_when_the_controller_is_built(damping):
 
 
 @pytest.mark.parametrize(
+    "controller, option, value, error",
+    [
+        ("combined", "period", 10**400, GainError),
+        ("combined", "period", True, GainError),
+        ("velocity", "period", float("nan"), GainError),
+        ("velocity", "bandwidth_hz", None, GainError),
+        ("velocity", "bandwidth_hz", "20", GainError),
+        ("velocity", "bandwidth_hz", 1j, GainError),
+        ("velocity", "bandwidth_hz", -1.0, GainError),
+        ("velocity", "bandwidth_hz", 10**400, GainError),
+        ("combined", "resync", "x", ScenarioError),
+        ("combined", "resync", 1j, ScenarioError),
+        ("combined", "resync", [1.0], ScenarioError),
+        ("combined", "resync", -1, ScenarioError),
+        ("combined", "coriolis_velocity", ["measured"], ScenarioError),
+        ("torque", "backend", None, ScenarioError),
+        ("torque", "weight", 3, WeightError),
+        ("torque", "gains", {"kp": 1.0}, GainError),
+        ("torque", "period", 1e-3, ScenarioError),  # an option torque control does not take
+    ],
+)
+def test_controller_options_out_of_range_are_named_errors_when_the_controller_is_built(controller, option, value, error):
+    with pytest.raises(error):
+        make_controller(controller, model(), **{option: value})
+
+
+@pytest.mark.parametrize("name", [["torque"], None, 3, "Torque"])
+def test_an_unknown_controller_name_is_a_scenario_error(name):
+    with pytest.raises(ScenarioError, match="unknown controller"):
+        make_controller(name, model())
+
+
+@pytest.mark.parametrize("scale", [True, "1.2", None, 1j, float("nan"), 0.0, np.array([1.0, 2.0]), 10**400])
+def test_a_mass_scale_that_is_not_a_positive_number_is_a_robot_file_error(scale):
+    with pytest.raises(RobotFileError, match="mass scale factor"):
+        controller_model("paper", mass_scale=scale)
+
+
+@pytest.mark.parametrize(
     "gain",
     [1 + 0j, np.array([1.0, 2.0]) + 0j, np.array(1e3 + 1j), "3", ["1", "2"], True, [True, False],
      np.bool_(True), object(), [[1.0, 2.0], [3.0]], np.zeros((0, 0)), 10**400, [float("nan")]],
@@ -464,9 +510,13 @@ def valid_damping(x: Any) -> bool:
     """None, or a real number in [0, MAX_DAMPING]."""
     if x is None:
         return True
-    if not _real_number(x) or abs(x) > 10**300:
+    if not _real_number(x):
         return False
-    return 0 <= float(x) <= MAX_DAMPING  # NaN is neither
+    try:
+        lam = float(x)
+    except OverflowError:  # an int beyond float range
+        return False
+    return 0 <= lam <= MAX_DAMPING  # NaN is neither
 
 
 @FUZZ
@@ -503,3 +553,18 @@ def test_drawn_gains_build_gains_or_raise_gain_errors(value, which):
     error = allowed_or_named(lambda: Gains(**{which: value}))
     if not_real(value) or value is None:
         assert isinstance(error, GainError), (value, error)
+
+
+@FUZZ
+@given(st.sampled_from(["torque", "combined", "velocity", "fixed"]),
+       st.dictionaries(st.sampled_from(["weight", "gains", "k", "damping", "max_condition", "period", "bandwidth_hz",
+                                        "coriolis_velocity", "resync", "backend", "loops", "bogus"]),
+                       OPTION_VALUES | st.sampled_from(["scaled", "identity", "selection", "numpy", "measured"]),
+                       max_size=3))
+def test_drawn_controller_options_build_a_controller_or_raise_a_named_error(name, options):
+    def build_and_step() -> None:
+        c = make_controller(name, model(), **options)
+        c.reset(Q, DQ)
+        c.step(Q, DQ, REF)
+
+    allowed_or_named(build_and_step)
