@@ -266,7 +266,9 @@ def test_any_number_of_links_from_one_to_eight_loads():
 
 toml_scalars = st.one_of(
     st.integers(-10, 10),
+    st.integers(),  # beyond float range too
     st.floats(allow_nan=True, allow_infinity=True),
+    st.sampled_from([1e300, -1e300, 1e-300, 5e-324, 1e6, 1e8, 100.0, 1e-3, 1e-9]),  # overflow, underflow, bounds
     st.text(max_size=5),
     st.booleans(),
     st.lists(st.floats(-2, 2), max_size=4),
@@ -300,10 +302,15 @@ def test_mangled_robot_dicts_raise_only_robot_file_errors(d):
     except RobotFileError as exc:
         assert str(exc).startswith("fuzz.toml: ")
         return
-    # Accepted: then it must be a fully valid robot.
+    # Accepted: then it must be a fully valid robot, every number in its documented range.
     assert 1 <= spec.nt <= MAX_LINKS
-    assert spec.platform.mass > 0 and all(k.mass > 0 and k.inertia > 0 for k in spec.arm)
-    assert all(math.isfinite(v) for v in spec.gravity)
+    p = spec.platform
+    assert 1e-3 <= p.mass <= 1e6 and 1e-9 <= p.inertia <= 1e8 and 1e-3 <= p.radius <= 100
+    assert all(abs(x) <= 100 for x in p.mount) and math.hypot(*spec.gravity) <= 1e3
+    for k in spec.arm:
+        assert 1e-3 <= k.length <= 100 and 1e-3 <= k.mass <= 1e6 and 1e-9 <= k.inertia <= 1e8 and abs(k.com) <= 100
+        assert 0 <= k.armature <= 1e3 and 0 <= k.damping <= 1e6
+    assert len(spec.name) <= 100
 
 
 @settings(max_examples=300, deadline=None)
