@@ -14,13 +14,9 @@ import tempfile
 from pathlib import Path
 from typing import Collection
 
-from symbolic.errors import CombinedControlError
+from symbolic.errors import OutputPathError
 
 __all__ = ["OutputPathError", "output_dir", "output_file"]
-
-
-class OutputPathError(CombinedControlError, OSError):
-    """An output path a command cannot write: a file in the way, a missing or read-only folder."""
 
 
 def _shown(path: Path) -> str:

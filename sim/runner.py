@@ -334,6 +334,7 @@ def run_scenario(scenario: "str | Scenario", controller: str, robot: "str | Robo
     sc = apply_options(sc0, **options)
     spec = load_robot(robot)
     check_run(sc, spec, run)  # run options and memory, before the model is loaded or compiled
+    generated = _use_generated(controller, sc, run)  # backend='generated' where it cannot be: refused now
     q0 = initial_configuration(spec, sc.reach) if run.get("q0") is None else np.asarray(run["q0"], dtype=float)
     mass_scale = run.get("mass_scale", 1.0)
     if not (isinstance(mass_scale, (int, float)) and math.isfinite(mass_scale) and mass_scale > 0):
@@ -354,7 +355,6 @@ def run_scenario(scenario: "str | Scenario", controller: str, robot: "str | Robo
     R, dR, ddR = reference_trajectory(sc, tool0, t_all)
     rec = Recorder(steps, record_every(sc, run.get("record_hz")), spec.n)
     rep = Repulsion(sc, plant, np.random.default_rng(sc.seed))
-    generated = _use_generated(controller, sc, run)
 
     max_condition = _max_condition(run)
     t_wall = time.perf_counter()

@@ -37,7 +37,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Mapping
+from typing import Any, Mapping
 
 import numpy as np
 from numpy.typing import NDArray
@@ -407,5 +407,14 @@ def check_controller(name: str) -> str:
 
 # The options and the starting configuration live in their own modules; their names are part
 # of this module's surface (a scenario is used with them).
+# sim.scenario_options imports this module, so its names are looked up on first use (an import
+# here would be circular when sim.scenario_options is imported first).
 from .initial import initial_configuration  # noqa: E402
-from .scenario_options import apply_options, option_names  # noqa: E402
+
+
+def __getattr__(name: str) -> Any:
+    if name in ("apply_options", "option_names"):
+        from . import scenario_options
+
+        return getattr(scenario_options, name)
+    raise AttributeError(f"module 'sim.scenarios' has no attribute {name!r}")

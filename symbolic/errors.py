@@ -20,6 +20,8 @@ __all__ = [
     "CacheError",
     "UntrustedCacheError",
     "CacheEntryError",
+    "OutputPathError",
+    "SweepError",
 ]
 
 
@@ -81,3 +83,11 @@ class UntrustedCacheError(CacheError, PermissionError):
 
 class CacheEntryError(CacheError):
     """A cache entry failed a check (owner, mode, symlink, digest, shape); it is discarded and rebuilt."""
+
+
+class OutputPathError(CombinedControlError, OSError):
+    """An output path a command cannot write: a file in the way, a missing or read-only folder."""
+
+
+class SweepError(CombinedControlError, ValueError):
+    """A sweep's dimensions, values or table are not usable (checked before any run)."""

@@ -18,7 +18,7 @@ def run(args: argparse.Namespace) -> int:
     from numeric.derive_all import derive_all
     from symbolic.robot import load_robot
 
-    from ._paths import output_dir
+    from sim.paths import output_dir
 
     if args.out is not None:
         output_dir(args.out, "--out")  # before the derivation, which takes seconds to minutes

@@ -28,7 +28,7 @@ def _check(args: argparse.Namespace) -> None:
     """The output folder and the worker count, before the first of many minutes of runs."""
     from symbolic.errors import ScenarioError
 
-    from ._paths import output_dir, output_file
+    from sim.paths import output_dir, output_file
 
     cap = max(2, os.cpu_count() or 1)
     if not 1 <= args.workers <= cap:

@@ -168,7 +168,7 @@ def _check(args: argparse.Namespace, options: dict[str, Any]) -> None:
 def run(args: argparse.Namespace) -> int:
     from sim.runner import run_scenario
 
-    from ._paths import output_file
+    from sim.paths import output_file
 
     plot = None if args.plot is None else output_file(args.plot, "--plot", _plot_suffixes())
     options = {dest: getattr(args, flag) for flag, dest in _OPTIONS.items() if getattr(args, flag, None) is not None}

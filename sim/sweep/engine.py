@@ -220,7 +220,7 @@ def run_sweep(scenario: str, controller: str | None = None, robot: str | None = 
         ScenarioError, RobotFileError: a run with a bad option value or robot (before any run).
         OutputPathError: a table or plot path that cannot be written.
     """
-    from sim.commands._paths import output_file
+    from sim.paths import output_file
 
     from .plots import plot_paths, plot_sweep
 

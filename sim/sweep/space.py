@@ -29,7 +29,7 @@ from typing import TYPE_CHECKING, Any, Iterable, Mapping, Sequence
 
 import numpy as np
 
-from symbolic.errors import CombinedControlError, ScenarioError
+from symbolic.errors import ScenarioError, SweepError
 
 if TYPE_CHECKING:  # pragma: no cover
     from symbolic.robot import RobotSpec
@@ -46,10 +46,6 @@ __all__ = [
     "plan_runs",
     "sweepable_options",
 ]
-
-
-class SweepError(CombinedControlError, ValueError):
-    """A sweep that cannot run as asked: a bad dimension or range, a table of another sweep."""
 
 
 #: Dimensions that are not scenario options but name what runs: they are columns of their own.
