@@ -355,7 +355,8 @@ def test_a_mass_scale_that_is_not_a_positive_number_is_a_robot_file_error(scale)
     "gain",
     [1 + 0j, np.array([1.0, 2.0]) + 0j, np.array(1e3 + 1j), "3", ["1", "2"], True, [True, False],
      np.bool_(True), object(), [[1.0, 2.0], [3.0]], np.zeros((0, 0)), 10**400, [float("nan")]],
-    ids=repr,
+    # Stable ids (an object's repr holds its address, which differs between xdist workers).
+    ids=lambda v: "object" if type(v) is object else repr(v)[:60],
 )
 def test_gains_that_are_not_real_finite_numbers_are_gain_errors(gain):
     with warnings.catch_warnings():

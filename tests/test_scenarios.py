@@ -232,7 +232,7 @@ def test_segment_force_needs_a_second_segment_and_says_so() -> None:
     from symbolic import robot_from_dict
 
     spec = robot_from_dict(one_link)
-    with pytest.raises(ScenarioError, match="seg2.*1 arm links.*force_point"):
+    with pytest.raises(ScenarioError, match="force_point.*seg2.*1 arm links"):
         run_scenario("segment-force", "combined", spec, duration_s=0.1)
     assert run_scenario("segment-force", "combined", spec, duration_s=0.1, force_point="seg1").metrics.duration_s > 0
 
