@@ -4,7 +4,9 @@ Import what you use from here; the submodules are the long form (``numeric.proje
 Nothing here imports MuJoCo or Pinocchio (only ``numeric.oracles`` does, lazily).
 """
 
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
+
+from symbolic.lazy import lazy_exports
 
 if TYPE_CHECKING:  # imported on first use: the command line starts without CasADi and SymPy
     from .control_laws import Gains, Reference, control_acceleration, null_space_law, task_law, velocity_law
@@ -105,16 +107,4 @@ __all__ = [
 ]
 
 
-def __getattr__(name: str) -> Any:
-    module = _LAZY.get(name)
-    if module is None:
-        raise AttributeError(f"module 'numeric' has no attribute {name!r}")
-    import importlib
-
-    value = getattr(importlib.import_module(module), name)
-    globals()[name] = value
-    return value
-
-
-def __dir__() -> list[str]:
-    return __all__
+__getattr__, __dir__ = lazy_exports("numeric", _LAZY, globals())

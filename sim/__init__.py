@@ -6,8 +6,7 @@ does not pay for MuJoCo.
 
 from __future__ import annotations
 
-import importlib
-from typing import Any
+from symbolic.lazy import lazy_exports
 
 _EXPORTS = {
     "SCENARIOS": "sim.scenarios",
@@ -29,12 +28,4 @@ _EXPORTS = {
 __all__ = sorted(_EXPORTS)
 
 
-def __getattr__(name: str) -> Any:
-    module = _EXPORTS.get(name)
-    if module is None:
-        raise AttributeError(f"module 'sim' has no attribute {name!r}")
-    return getattr(importlib.import_module(module), name)
-
-
-def __dir__() -> list[str]:
-    return __all__
+__getattr__, __dir__ = lazy_exports("sim", _EXPORTS, globals())
