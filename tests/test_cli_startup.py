@@ -44,3 +44,12 @@ def test_every_verb_still_builds_its_options_and_help():
         with pytest.raises(SystemExit) as info:
             parser.parse_args([verb, "--help"])
         assert info.value.code == 0
+
+
+def test_bench_times_help_beside_a_bare_interpreter():
+    """A smoke run (the figure itself is the bench's business, not a test's)."""
+    from sim.startup_bench import bench_cli_help
+
+    out = bench_cli_help(repeats=1)
+    assert out["help"] > 0 and out["python_startup"] > 0 and out["budget"] == 0.5
+    assert out["over_python"] == pytest.approx(out["help"] / out["python_startup"], rel=0.02)

@@ -19,6 +19,7 @@ SECTIONS: dict[str, tuple[str, str]] = {
     "model_eval_us": ("numeric.bench", "bench_model_eval"),
     "controller_step_us": ("numeric.controller_bench", "bench_controller_step"),
     "sim_realtime_factor": ("sim.bench", "bench_sim_realtime"),
+    "cli_help_s": ("sim.startup_bench", "bench_cli_help"),
 }
 
 
