@@ -5,6 +5,7 @@ from __future__ import annotations
 import shutil
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Callable
 
 from symbolic.codegen import model_c_source, model_layout, model_numpy_source
 from symbolic.model import derive
@@ -22,7 +23,9 @@ class Derived:
     so_file: Path
 
 
-def derive_all(spec: RobotSpec, out: Path | None = None, *, so_file: Path | None = None) -> Derived:
+def derive_all(
+    spec: RobotSpec, out: Path | None = None, *, so_file: Path | None = None, on_stage: Callable[[str], None] | None = None
+) -> Derived:
     """Both paths from scratch (no derivation cache): CasADi → C → gcc, and SymPy → NumPy.
 
     gcc runs in its own process while SymPy derives, so the wall time is about the larger
@@ -35,8 +38,12 @@ def derive_all(spec: RobotSpec, out: Path | None = None, *, so_file: Path | None
             (:mod:`numeric.cache`), where :func:`numeric.load_model` finds them; never into
             the installed package.
         so_file: where the library goes when ``out`` is given (default ``out/model.so``).
+        on_stage: called with the name of each stage as it ends ("C source", "NumPy module",
+            "library"), for progress.
     """
+    stage = on_stage or (lambda name: None)
     c_text = model_c_source(derive(spec, "casadi", cache=False))
+    stage("C source")
     if out is not None:
         out = Path(out)
         c_file = out / build.C_FILE
@@ -44,8 +51,10 @@ def derive_all(spec: RobotSpec, out: Path | None = None, *, so_file: Path | None
         compilation = build.compile_shared(c_file, so_file or out / build.SO_FILE)
         try:
             py_file = build.generate(spec, out, c=False, cache=False).py_file
+            stage("NumPy module")
         finally:
             so = compilation.wait()
+        stage("library")
         return Derived(c_file, py_file, so)
     folder = cache.private_tempdir("derive")
     try:
@@ -53,8 +62,10 @@ def derive_all(spec: RobotSpec, out: Path | None = None, *, so_file: Path | None
         compilation = build.compile_shared(folder / build.C_FILE, folder / build.SO_FILE)
         try:
             py_text = model_numpy_source(derive(spec, "sympy", cache=False))
+            stage("NumPy module")
         finally:
             so_bytes = compilation.wait().read_bytes()
+        stage("library")
     finally:
         shutil.rmtree(folder, ignore_errors=True)
     meta = {"n": spec.n, "m": spec.m}

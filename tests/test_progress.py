@@ -113,3 +113,17 @@ def test_an_empty_set_draws_nothing(enabled):
     with Progress(0, "reproduce", stream=stream, enabled=enabled):
         pass
     assert stream.getvalue() == ""
+
+
+def test_verify_and_derive_draw_their_stages_when_asked_and_stay_quiet_on_a_pipe(capsys, tmp_path):
+    from sim.cli import main
+
+    quick = ["verify", "--no-proofs", "--samples", "100", "--lyapunov-states", "20"]
+    assert main([*quick, "--progress"]) == 0
+    err = capsys.readouterr().err
+    assert "verify" in err and "6/6 stages" in err and "K_n bounds, scaled weight" in err
+    assert main(quick) == 0  # capsys is not a terminal: no progress
+    assert "stages" not in capsys.readouterr().err
+    assert main(["derive", "--out", str(tmp_path / "d"), "--progress"]) == 0
+    err = capsys.readouterr().err
+    assert "3/3 stages" in err and "last: library" in err

@@ -80,6 +80,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--states", action="store_true",
                    help="with --json, add worst_state, largest_residual, largest_state and note to each check")
     p.add_argument("--no-proofs", action="store_true", help="skip proofs.run_all()")
+    p.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None,
+                   help="draw progress on stderr (default: only on a terminal, never with --json)")
 
 
 # Configurations for the Lyapunov suprema: each costs n Ḣ evaluations and one eigensolve per
@@ -87,7 +89,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 LYAPUNOV_STATES = 2000
 
 
-def _lyapunov(model: Any, weights: dict[str, Any], states: int, speed: float, seed: int) -> tuple[dict[str, Any], list[str]]:
+def _lyapunov(
+    model: Any, weights: dict[str, Any], states: int, speed: float, seed: int, progress: Any = None
+) -> tuple[dict[str, Any], list[str]]:
     """Per weight kn_bound_full / kn_bound_null from numeric.stability.kn_bounds (None if it fails)."""
     from symbolic.errors import CombinedControlError
 
@@ -105,6 +109,8 @@ def _lyapunov(model: Any, weights: dict[str, Any], states: int, speed: float, se
         except CombinedControlError as exc:
             out[label] = {"kn_bound_full": None, "kn_bound_null": None}
             problems.append(f"K_n bounds of the {label} weight: {exc}")
+        if progress is not None:
+            progress.done(f"K_n bounds, {label} weight", _WORK["kn"])
     return out, problems
 
 
@@ -133,18 +139,31 @@ class _BrokenProof:
         self.verdict = f"error ({error})"
 
 
+# Rough shares of verify's time on the paper robot (model, checks, one weight's K_n bounds,
+# proofs), so that the ETA is not thrown off by the long stages.
+_WORK = {"model": 1.0, "checks": 12.0, "kn": 1.5, "proofs": 12.0}
+
+
 def run(args: argparse.Namespace) -> int:
     from numeric import load_model
     from numeric.checks import DEFAULT_SAMPLES, default_weights, format_table, run_checks
+    from sim.progress import Progress, wanted
 
     start = time.perf_counter()
-    model = load_model(args.robot)
     weights = default_weights()
-    results = run_checks(model, weights, samples=args.samples or DEFAULT_SAMPLES, seed=args.seed, speed=args.speed)
-    t_checks = time.perf_counter() - start
-    lyap, problems = _lyapunov(model, weights, args.lyapunov_states or LYAPUNOV_STATES, args.speed, args.seed)
-    t_lyap = time.perf_counter() - start - t_checks
-    proof_results, more = ([], []) if args.no_proofs else _proofs(model.spec)
+    stages = ["model", "checks", *(["kn"] * len(weights)), *([] if args.no_proofs else ["proofs"])]
+    with Progress(len(stages), "verify", unit="stages", enabled=wanted(asked=args.progress, json=args.json),
+                  work=sum(_WORK[s] for s in stages)) as progress:
+        model = load_model(args.robot)
+        progress.done("model", _WORK["model"])
+        results = run_checks(model, weights, samples=args.samples or DEFAULT_SAMPLES, seed=args.seed, speed=args.speed)
+        progress.done("identity, consistency and stability checks", _WORK["checks"])
+        t_checks = time.perf_counter() - start
+        lyap, problems = _lyapunov(model, weights, args.lyapunov_states or LYAPUNOV_STATES, args.speed, args.seed, progress)
+        t_lyap = time.perf_counter() - start - t_checks
+        proof_results, more = ([], []) if args.no_proofs else _proofs(model.spec)
+        if not args.no_proofs:
+            progress.done("proofs", _WORK["proofs"])
     problems += more
     t_proofs = time.perf_counter() - start - t_checks - t_lyap
     passed = all(r.passed for r in results) and all(bool(p.ok) for p in proof_results)
