@@ -234,11 +234,18 @@ def lookup(key: str, expect: Mapping[str, Any]) -> Entry | None:
     if not os.path.lexists(path):
         return None
     try:
-        entry = _check_entry(path, key, expect)
+        try:
+            entry = _check_entry(path, key, expect)
+        except CacheEntryError:  # (itself an OSError)
+            raise
+        except OSError as exc:  # removed or changed while it was read
+            raise CacheEntryError(f"cache entry {path} cannot be read: {exc.strerror}") from None
         for name in entry.digests:
             read_verified(entry, name)
         return entry
     except CacheEntryError as exc:
+        if not os.path.lexists(path):
+            return None
         _discard(path, exc)
         return None
 
