@@ -73,6 +73,7 @@ def reproduce(
     workers: int = 2,
     sweeps: bool = True,
     progress: bool | None = None,
+    scheduler: str | None = None,
 ) -> ReproduceResult:
     """Run everything and write ``out/report.md``, ``out/claims.json`` and ``out/figures/``.
 
@@ -81,10 +82,11 @@ def reproduce(
         quick: cap every run at :data:`sim.runset.QUICK_DURATION_S` and thin the sweeps (for tests);
             the report says so on top and in every verdict's reason.
         scenarios: the scenarios to run (default all); claims needing others are ``not comparable``.
-        workers: worker processes (1: everything in this process).
+        workers: worker processes of the local Dask cluster (1: everything in this process).
         sweeps: also run the sensitivity sweeps and the linear analysis.
         progress: draw the runs' progress on stderr as they finish (:class:`sim.progress.Progress`);
             ``None``: only when stderr is a terminal.
+        scheduler: run on the Dask cluster of this scheduler instead of a local one.
 
     Returns:
         What was written; its ``wall_s`` is the total the report states (everything but writing
@@ -103,7 +105,7 @@ def reproduce(
     specs = plan(names, quick, sweeps)
     cost = {s.key: s.cost for s in specs}
     with Progress(len(cost), "reproduce", unit="runs", enabled=progress, work=sum(cost.values())) as bar:
-        runs, walls = run_all(specs, workers=workers, progress=lambda key, *_: bar.done(key, cost[key]))
+        runs, walls = run_all(specs, workers=workers, progress=lambda key, *_: bar.done(key, cost[key]), scheduler=scheduler)
     main = {k: r for k, r in runs.items() if not k.startswith(("sensitivity/", "analysis/"))}
     claims = evaluate(main, quick=quick)
     outdir = Path(out)

@@ -2,8 +2,9 @@
 
 ``reproduce`` gathers every run it needs -- the paper's scenario × controller comparisons,
 the extra runs some claims need, the sensitivity sweeps and the analysis cases -- into one
-list of :class:`RunSpec` and hands it to :func:`run_all`, which runs them in a pool of worker
-processes (longest first, so two workers finish together) and returns ``{key: result}``.
+list of :class:`RunSpec` and hands it to :func:`run_all`, which runs them on Dask -- the same
+engine as ``combined-control sweep``: a local cluster of worker processes, or a user's cluster
+at ``scheduler`` -- longest first, so two workers finish together, and returns ``{key: result}``.
 
 Determinism: a run depends only on its spec (scenario, controller, options, the scenario's
 seed), never on the worker it lands on or the order runs finish in, so the same specs give
@@ -16,9 +17,8 @@ import math
 import os
 import time
 import traceback
-from concurrent.futures import ProcessPoolExecutor, as_completed
+import uuid
 from dataclasses import dataclass, field
-from multiprocessing import get_context
 from typing import TYPE_CHECKING, Any, Callable, Iterable, Mapping, Union
 
 from symbolic.errors import ScenarioError
@@ -105,14 +105,17 @@ def run_all(
     specs: Iterable[RunSpec],
     workers: int = 2,
     progress: Callable[[str, float, int, int], None] | None = None,
+    scheduler: str | None = None,
 ) -> tuple[dict[str, "SimResult | RunFailure"], dict[str, float]]:
     """Run every spec (duplicates of a key once) and return ({key: result}, {key: wall s}).
 
     Args:
         specs: the runs.
-        workers: worker processes (1: run in this process, no pool).
+        workers: worker processes of the local Dask cluster (1: run in this process, no cluster).
         progress: called as ``progress(key, wall_s, done, total)`` as each run finishes (in the
             order they finish; the returned dicts are ordered by key whatever that order).
+        scheduler: the address of a running Dask scheduler to run on instead of a local cluster
+            (``workers`` is then ignored). A run lost with a worker is rescheduled by Dask.
 
     Raises:
         ScenarioError: ``workers`` is not a positive integer, or two different specs share a key.
@@ -133,20 +136,25 @@ def run_all(
         if progress is not None:
             progress(key, wall, len(results), len(todo))
 
-    if workers == 1 or len(todo) <= 1:
+    if scheduler is None and (workers == 1 or len(todo) <= 1):
         for s in todo:
             collect(*run_one(s))
     else:
-        # spawn: a fresh interpreter per worker, so nothing of this process's state (MuJoCo,
-        # BLAS threads, matplotlib) is shared by fork; one thread of BLAS each, as two workers
-        # on two cores want.
+        from distributed import as_completed
+
+        from .sweep.engine import connect
+
+        # One thread of BLAS per worker, as two workers on two cores want; the local cluster's
+        # worker processes are spawned with this environment.
         env = {k: os.environ.get(k) for k in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")}
         os.environ.update({k: "1" for k in env})
         try:
-            with ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn")) as pool:
+            with connect(scheduler, workers) as client:
+                tag = uuid.uuid4().hex[:8]  # keys of their own on a shared scheduler
+                futures = [client.submit(run_one, s, key=f"reproduce-{tag}-{s.key}", pure=False, retries=2) for s in todo]
                 # As they finish, not in submission order: progress then moves whenever a run
                 # ends, instead of waiting on the longest (submitted first) and then jumping.
-                for future in as_completed([pool.submit(run_one, s) for s in todo]):
+                for future in as_completed(futures):
                     collect(*future.result())
         finally:
             for k, v in env.items():

@@ -48,9 +48,9 @@ def _planned_ids(**kwargs: Any) -> set[str]:
 @pytest.fixture(scope="module")
 def cluster() -> Iterator[str]:
     """The address of a 2-worker LocalCluster, started by the code a sweep without --scheduler runs."""
-    from sim.sweep.engine import _client
+    from sim.sweep.engine import connect
 
-    with _client(None, 2) as client:
+    with connect(None, 2) as client:
         assert len(client.nthreads()) == 2 and set(client.nthreads().values()) == {1}
         yield str(client.scheduler.address)
 
@@ -281,7 +281,7 @@ def no_cluster(monkeypatch: pytest.MonkeyPatch) -> None:
     def never(*args: Any, **kwargs: Any) -> Any:
         raise Reached(f"a cluster was started with {args} {kwargs}")
 
-    monkeypatch.setattr(sim.sweep.engine, "_client", never)
+    monkeypatch.setattr(sim.sweep.engine, "connect", never)
 
 
 def _other_sweeps_table(path: Path) -> str:
@@ -370,3 +370,15 @@ def test_a_thousand_run_grid_on_the_paper_robot_on_a_default_local_cluster(tmp_p
     ids = _ids(out)
     assert len(ids) == len(set(ids)) == 1000
     assert sorted(Path(p).name for p in summary["plots"]) == ["grid-aiae-mass_scale.png", "grid-stability.png"]
+
+
+def test_reproduce_runs_on_the_same_engine_and_a_given_scheduler(cluster):
+    """reproduce's run set goes through sim.sweep.engine.connect: on a scheduler it gives what one process gives."""
+    from sim.runset import RunSpec, run_all
+
+    specs = [RunSpec.make(f"slow-circle/{c}", "slow-circle", c, duration_s=0.2) for c in ("torque", "combined", "velocity")]
+    here, _ = run_all(specs, workers=1)
+    there, walls = run_all(specs, scheduler=cluster)
+    assert list(there) == list(here) and set(walls) == set(here)
+    for key in here:
+        assert there[key].metrics.aiae_m == here[key].metrics.aiae_m, key

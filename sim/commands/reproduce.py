@@ -20,7 +20,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--quick", action="store_true",
                    help="short runs and thinned sweeps, for tests; the report is labelled QUICK and its verdicts are not the paper's")
     p.add_argument("--scenarios", metavar="LIST", help="comma-separated scenarios to run (default: all)")
-    p.add_argument("--workers", type=int, default=2, help="worker processes (default: 2)")
+    p.add_argument("--workers", type=int, default=2, help="worker processes of the local Dask cluster (default: 2)")
+    p.add_argument("--scheduler", metavar="ADDRESS", help="run on the Dask cluster of this scheduler (e.g. tcp://host:8786)")
+    p.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None,
+                   help="draw progress on stderr (default: only on a terminal)")
     p.add_argument("--no-sweeps", action="store_true", help="skip the sensitivity sweeps and the linear analysis")
 
 
@@ -47,10 +50,9 @@ def run(args: argparse.Namespace) -> int:
     _check(args)
     names = None if args.scenarios is None else tuple(s.strip() for s in args.scenarios.split(",") if s.strip())
 
-    # progress=None: a bar on stderr only when it is a terminal (sim.progress.wanted); a --progress
-    # or --json option would pass True / False here.
+    # progress None: a bar on stderr only when it is a terminal (sim.progress.wanted).
     res = reproduce(args.out, quick=args.quick, scenarios=names, workers=args.workers, sweeps=not args.no_sweeps,
-                    progress=None)
+                    progress=args.progress, scheduler=args.scheduler)
     width = max((len(c.id) for c in res.claims), default=10)
     for c in res.claims:
         print(f"{c.id:<{width}}  {c.verdict}")

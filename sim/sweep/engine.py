@@ -37,7 +37,7 @@ from .table import SweepTable, columns_for, read_rows, read_table, row_of
 if TYPE_CHECKING:  # pragma: no cover
     from distributed import Client, LocalCluster
 
-__all__ = ["MAX_WORKERS", "RETRIES", "RunFailure", "SweepSummary", "execute", "local_cluster", "run_sweep"]
+__all__ = ["MAX_WORKERS", "RETRIES", "RunFailure", "SweepSummary", "connect", "execute", "local_cluster", "run_sweep"]
 
 #: Times a run that raised is tried again before it counts as failed (a lost worker is not a
 #: raise: the scheduler reschedules those runs by itself).
@@ -122,8 +122,11 @@ def local_cluster(workers: int) -> "LocalCluster":
 
 
 @contextmanager
-def _client(scheduler: str | None, workers: int) -> Iterator["Client"]:
-    """A client of the cluster at ``scheduler``, or of a local cluster of ``workers`` processes."""
+def connect(scheduler: str | None, workers: int) -> Iterator["Client"]:
+    """A client of the cluster at ``scheduler``, or of a local cluster of ``workers`` processes.
+
+    The one way the toolkit reaches Dask: ``sweep`` and ``reproduce`` both run through it.
+    """
     from distributed import Client
 
     if scheduler is None:
@@ -246,7 +249,7 @@ def run_sweep(scenario: str, controller: str | None = None, robot: str | None = 
     worker_count, ran, cluster_s = 0, 0, 0.0
     if todo:
         t_cluster = time.perf_counter()
-        with _client(scheduler, workers or os.cpu_count() or 1) as client:
+        with connect(scheduler, workers or os.cpu_count() or 1) as client:
             cluster_s = time.perf_counter() - t_cluster
             worker_count = _worker_count(client)
             with SweepTable(path, columns) as table:
