@@ -4,7 +4,7 @@ Both sides compute the same thing from (q, q̇, q̇_c) and a reference: the mode
 weight of Section 5.1.1, J# (Eq. 5), N (Eq. 6), Ṅ, the laws of Eqs. 7–8, q̈_c (Eq. 4) and Eq. 10's
 τ_t with the commanded velocity in the C term. The generated side is one call of
 :class:`numeric.controller_codegen.GeneratedCombinedLaw` from Python (its input checks
-included, through :meth:`~numeric.controller_codegen.GeneratedCombinedLaw.evaluate`); the
+included, through :attr:`~numeric.controller_codegen.GeneratedCombinedLaw.evaluate`); the
 baseline evaluates the model with Pinocchio (``crba``, ``nonLinearEffects``,
 ``computeCoriolisMatrix`` with Ḣ = C + Cᵀ, the frame Jacobian, its time variation and the
 frame's classical acceleration for J̇ q̇) and the rest with NumPy, written here independently
@@ -108,9 +108,11 @@ def bench_controller_step(robot: "RobotSpec | str" = "paper", calls: int = 2000,
     Returns:
         ``{"generated": µs, "pinocchio_numpy": µs, "ratio": pinocchio_numpy / generated,
         "target_ratio": 8.0, "generated_c_only": µs of the bare ctypes call of the generated
-        function (no input copies or checks), "noop_ctypes": µs of a no-op ctypes call (the floor),
-        "max_rel_difference": between the two at the benchmarked state}``. Batches of the calls are
-        interleaved (see :func:`_interleaved_us`).
+        function as evaluate() calls it (no input copies or checks), "noop_ctypes": µs of a no-op
+        ctypes call (libc's ``abs`` through ``ctypes.CDLL``), "evaluate_over_noop": generated /
+        noop_ctypes (issue 9's target ≤ 3), "c_call_over_noop": generated_c_only / noop_ctypes (the
+        floor under evaluate_over_noop: the law's own arithmetic), "max_rel_difference": between the
+        two at the benchmarked state}``. Batches of the calls are interleaved (see :func:`_interleaved_us`).
     """
     import ctypes
 
@@ -135,7 +137,7 @@ def bench_controller_step(robot: "RobotSpec | str" = "paper", calls: int = 2000,
 
     noop = ctypes.CDLL(None).abs  # libc's abs: the cost of crossing into C and back
     noop.argtypes, noop.restype = (ctypes.c_int,), ctypes.c_int
-    raw, ptrs = law._step_fn, law._ptrs
+    raw, ptrs = law._call, law._ptrs  # the call evaluate() makes, without its copies and checks
     times = _interleaved_us(
         {
             # evaluate(): the flat-array call the simulation uses (step() only adds named slices).
@@ -154,5 +156,9 @@ def bench_controller_step(robot: "RobotSpec | str" = "paper", calls: int = 2000,
         "target_ratio": 8.0,
         "generated_c_only": times["generated_c_only"],
         "noop_ctypes": times["noop_ctypes"],
+        # issue 9's figure (target ≤ 3): evaluate() in units of the bare crossing into C and back.
+        "evaluate_over_noop": times["generated"] / times["noop_ctypes"],
+        # Its floor: the generated C alone, in the same units (evaluate() cannot go below it).
+        "c_call_over_noop": times["generated_c_only"] / times["noop_ctypes"],
         "max_rel_difference": diff,
     }

@@ -31,7 +31,7 @@ import ctypes
 import hashlib
 import math
 from pathlib import Path
-from typing import Any, NamedTuple
+from typing import Any, Callable, NamedTuple
 
 import casadi as ca
 import numpy as np
@@ -242,6 +242,11 @@ class GeneratedCombinedLaw:
     Not thread-safe: the object owns its buffers.
     """
 
+    evaluate: Callable[[Any, Any, Any, Reference], Array]
+    """``evaluate(q, dq, dq_c, ref)``: one step as a flat array [q̈_c (n), τ (n), next q̇_c (n), e (m),
+    x (m), κ] (a copy: callers keep and edit it). The hot path of the simulation (see :meth:`step`
+    for the same as named fields), built per instance by :func:`_evaluator`."""
+
     def __init__(
         self,
         spec: RobotSpec,
@@ -263,19 +268,20 @@ class GeneratedCombinedLaw:
         self.spec, self.weight, self.n, self.m, self.nv = spec, weight, spec.n, spec.m, spec.nv
         lib = combined_law_library(spec, weight)
         self._lib = lib  # keeps the library mapped while its functions live
-        self._step_fn = lib.cc_step
         self._proj_fn = lib.cc_projection
-        for fn in (self._step_fn, self._proj_fn):
-            fn.argtypes = (ctypes.c_void_p, ctypes.c_void_p)
-            fn.restype = ctypes.c_int
+        self._proj_fn.argtypes = (ctypes.c_void_p, ctypes.c_void_p)
+        self._proj_fn.restype = ctypes.c_int
+        # PYFUNCTYPE keeps the GIL across the call, where a CDLL function releases and retakes it
+        # (measurable next to ~2 µs of C); the law is pure arithmetic on the two buffers.
+        address = ctypes.cast(lib.cc_step, ctypes.c_void_p).value
+        if not address:  # pragma: no cover - a loaded library's symbol has an address
+            raise RuntimeError(f"generated combined law ({weight} weight): cc_step has no address")
+        self._call = ctypes.PYFUNCTYPE(ctypes.c_int, ctypes.c_void_p, ctypes.c_void_p)(address)
         n, m = self.n, self.m
         sizes = [n, n, n, m, m, m, n, n, m * m, m * m, n * n, 4]
         self._in = np.zeros(sum(sizes))
         offsets = np.concatenate([[0], np.cumsum(sizes)])
         self._views = [self._in[a:b] for a, b in zip(offsets[:-1], offsets[1:])]
-        self._head = self._in[: 3 * n + 3 * m]  # q, q̇, q̇_c, r, ṙ, r̈: one copy per step
-        self._shape_n, self._shape_m = (n,), (m,)
-        self._dphi_zero = self._ddphi_zero = True  # the buffer starts zeroed
         Kp, Kd, Kn = gains.matrices(m, n)
         self._views[8][:] = Kp.ravel()
         self._views[9][:] = Kd.ravel()
@@ -287,6 +293,7 @@ class GeneratedCombinedLaw:
         self._proj_out = np.zeros(n * m + 2 * n * n)
         self._k = float(k)
         self._ptrs = (self._in.ctypes.data, self._out.ctypes.data)
+        self.evaluate = _evaluator(self)
 
     def _fail(self, rc: int) -> Exception:
         if rc < 0:
@@ -297,57 +304,6 @@ class GeneratedCombinedLaw:
                 return StateError(f"{name}[{i}] is {float(view[i])!r}; every input of the combined law must be finite")
             i -= view.size
         return StateError("non-finite input")  # pragma: no cover - rc is bounded by the input size
-
-    def evaluate(self, q: Array, dq: Array, dq_c: Array, ref: Reference) -> Array:
-        """One step as a flat array: [q̈_c (n), τ (n), next q̇_c (n), e (m), x (m), κ] (a copy).
-
-        The hot path of the simulation (see :meth:`step` for the same as named fields).
-        """
-        if type(ref) is not Reference:
-            raise StateError(f"the reference must be a numeric.control_laws.Reference, got {type(ref).__name__}")
-        r, dr, ddr, dphi, ddphi = ref
-        sn, sm = self._shape_n, self._shape_m
-        # The hot path: float64 vectors of the right sizes go into the buffer in one copy
-        # (casting="no": a complex, boolean, string or object array is not silently cast);
-        # anything else takes the checked path, which names what is wrong — never a broadcast.
-        try:
-            fast = q.shape == sn and dq.shape == sn and dq_c.shape == sn and r.shape == sm and dr.shape == sm and ddr.shape == sm
-            if fast:
-                np.concatenate((q, dq, dq_c, r, dr, ddr), out=self._head, casting="no")
-        except (AttributeError, TypeError):
-            fast = False
-        if not fast:
-            n, m = self.n, self.m
-            q, dq, dq_c = (_vector(val, n, name) for val, name in ((q, "q"), (dq, "dq"), (dq_c, "dq_c")))
-            r, dr, ddr, dphi, ddphi = check_reference(ref, m, n)
-            np.concatenate((q, dq, dq_c, r, dr, ddr), out=self._head)
-        if dphi is None:
-            if not self._dphi_zero:
-                self._views[6].fill(0.0)
-                self._dphi_zero = True
-        else:
-            self._views[6][:] = _vector(dphi, self.n, "null-space φ̇")
-            self._dphi_zero = False
-        if ddphi is None:
-            if not self._ddphi_zero:
-                self._views[7].fill(0.0)
-                self._ddphi_zero = True
-        else:
-            self._views[7][:] = _vector(ddphi, self.n, "null-space φ̈")
-            self._ddphi_zero = False
-        rc = self._step_fn(*self._ptrs)
-        if rc:
-            raise self._fail(rc)
-        o = self._out.copy()
-        kappa = o[-1]
-        if not 0.0 < kappa <= self.max_condition:  # also NaN
-            raise SingularityError(
-                f"J W⁻¹ Jᵀ under the {self.weight} weight has condition number {kappa if kappa > 0 else math.inf:.3g}, "
-                f"above the limit {self.max_condition:.3g}: J is (nearly) singular at q = {self._views[0].tolist()}. "
-                f"Use the NumPy law with damping=λ > 0 for a damped inverse",
-                condition_number=float(kappa) if kappa > 0 else math.inf,
-            )
-        return o
 
     def step(self, q: Array, dq: Array, dq_c: Array, ref: Reference) -> GeneratedStep:
         """One controller step (see the module docstring); inputs as for the NumPy controller."""
@@ -372,3 +328,102 @@ def generated_combined_law(model: "NumericModel | RobotSpec", weight: str, gains
     """:class:`GeneratedCombinedLaw` for a model's robot (see there for ``options``)."""
     spec = model.spec if isinstance(model, NumericModel) else model
     return GeneratedCombinedLaw(spec, weight, gains, period, **options)
+
+
+def _evaluator(law: GeneratedCombinedLaw) -> Callable[[Any, Any, Any, Reference], Array]:
+    """``law.evaluate``, as a closure over locals (as :func:`numeric.model._c_function`): next to
+    ~2 µs of C, attribute look-ups, shape tests and ``np.concatenate`` were most of a call.
+
+    The fast path copies each input by one memoryview assignment into its slot of the input
+    buffer. That copy is also the check: it takes only a 1-D buffer of native doubles ('d') of the
+    slot's length, and raises for anything else (complex, boolean, string, object or integer
+    arrays, other shapes, lists, scalars) before writing, so such an input falls to ``checked``,
+    the previous path with its named errors, and is never cast or broadcast. Non-finite entries
+    are the C code's to find (its return code names the entry).
+    """
+    n, m, weight, max_condition = law.n, law.m, law.weight, law.max_condition
+    call, (in_ptr, out_ptr) = law._call, law._ptrs
+    views, fail = law._views, law._fail  # fail, bound to law, keeps law._lib (the code) mapped
+    # memoryviews (``.data``) of the slots; Any: NumPy's stubs do not declare an ndarray a Buffer.
+    slots: list[Any] = [v.data for v in views[:8]]
+    vq, vdq, vdqc, vr, vdr, vddr, vdphi, vddphi = slots
+    zeros: Any = np.zeros(n).data
+    head, sn, sm = law._in[: 3 * n + 3 * m], (n,), (m,)
+    out = law._out
+    out_view: Any = out.data
+    copy, kappa_at = out.copy, out.size - 1
+    dphi_zero = ddphi_zero = True  # the buffer starts zeroed
+
+    def checked(q: Any, dq: Any, dq_c: Any, ref: Reference) -> None:
+        nonlocal dphi_zero, ddphi_zero
+        r, dr, ddr, dphi, ddphi = ref
+        # float64 vectors of the right sizes go in as they are (casting="no": nothing is silently
+        # cast); anything else is checked by name, never broadcast.
+        try:
+            fast = q.shape == sn and dq.shape == sn and dq_c.shape == sn and r.shape == sm and dr.shape == sm and ddr.shape == sm
+            if fast:
+                np.concatenate((q, dq, dq_c, r, dr, ddr), out=head, casting="no")
+        except (AttributeError, TypeError):
+            fast = False
+        if not fast:
+            q, dq, dq_c = (_vector(val, n, name) for val, name in ((q, "q"), (dq, "dq"), (dq_c, "dq_c")))
+            r, dr, ddr, dphi, ddphi = check_reference(ref, m, n)
+            np.concatenate((q, dq, dq_c, r, dr, ddr), out=head)
+        if dphi is None:
+            if not dphi_zero:
+                vdphi[:] = zeros
+                dphi_zero = True
+        else:
+            views[6][:] = _vector(dphi, n, "null-space φ̇")
+            dphi_zero = False
+        if ddphi is None:
+            if not ddphi_zero:
+                vddphi[:] = zeros
+                ddphi_zero = True
+        else:
+            views[7][:] = _vector(ddphi, n, "null-space φ̈")
+            ddphi_zero = False
+
+    def evaluate(q: Any, dq: Any, dq_c: Any, ref: Reference) -> Array:
+        """One step as a flat array (see :attr:`GeneratedCombinedLaw.evaluate`)."""
+        nonlocal dphi_zero, ddphi_zero
+        if type(ref) is not Reference:
+            raise StateError(f"the reference must be a numeric.control_laws.Reference, got {type(ref).__name__}")
+        r, dr, ddr, dphi, ddphi = ref
+        try:  # each flag is set right after the copy it describes, so it matches the buffer
+            vq[:] = q
+            vdq[:] = dq
+            vdqc[:] = dq_c
+            vr[:] = r
+            vdr[:] = dr
+            vddr[:] = ddr
+            if dphi is None:
+                if not dphi_zero:
+                    vdphi[:] = zeros
+                    dphi_zero = True
+            else:
+                vdphi[:] = dphi
+                dphi_zero = False
+            if ddphi is None:
+                if not ddphi_zero:
+                    vddphi[:] = zeros
+                    ddphi_zero = True
+            else:
+                vddphi[:] = ddphi
+                ddphi_zero = False
+        except (TypeError, ValueError, NotImplementedError, BufferError):
+            checked(q, dq, dq_c, ref)
+        rc = call(in_ptr, out_ptr)
+        if rc:
+            raise fail(rc)
+        kappa = out_view[kappa_at]
+        if not 0.0 < kappa <= max_condition:  # also NaN
+            raise SingularityError(
+                f"J W⁻¹ Jᵀ under the {weight} weight has condition number {kappa if kappa > 0 else math.inf:.3g}, "
+                f"above the limit {max_condition:.3g}: J is (nearly) singular at q = {views[0].tolist()}. "
+                f"Use the NumPy law with damping=λ > 0 for a damped inverse",
+                condition_number=kappa if kappa > 0 else math.inf,
+            )
+        return copy()
+
+    return evaluate

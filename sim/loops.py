@@ -213,9 +213,12 @@ class GeneratedDriver:
         self.max_condition = float(max_condition)
         lib = combined_law_library(spec, weight)
         self._lib = lib  # keep the library loaded while the function pointer lives
-        self.fn = lib.cc_step
-        self.fn.argtypes = (ctypes.c_void_p, ctypes.c_void_p)
-        self.fn.restype = ctypes.c_int
+        # PYFUNCTYPE keeps the GIL across the call (a CDLL function releases and retakes it each
+        # step); the law is pure arithmetic on the two buffers.
+        address = ctypes.cast(lib.cc_step, ctypes.c_void_p).value
+        if not address:  # pragma: no cover - a loaded library's symbol has an address
+            raise RuntimeError(f"the generated {controller} law's cc_step has no address")
+        self.fn = ctypes.PYFUNCTYPE(ctypes.c_int, ctypes.c_void_p, ctypes.c_void_p)(address)
         ins, outs = _casadi_layout(lib, "combined_step")
         expected = {"q": n, "dq": n, "dqc": n, "r": m, "dr": m, "ddr": m, "dphi": n, "ddphi": n,
                     "Kp": m * m, "Kd": m * m, "Kn": n * n, "params": 4}
@@ -275,7 +278,11 @@ def generated_loop(plant: Plant, drv: GeneratedDriver, REF: Array, steps: int, r
     out = LoopOutcome()
     q, dq, dt, nv = plant.q, plant.dq, plant.dt, plant.nv
     fn, (ip, op) = drv.fn, drv.ptrs
-    q_in, dq_in, dqc_in, ref_in = drv.q_in, drv.dq_in, drv.dqc_in, drv.ref_in
+    # Copies into the law's input go through memoryviews: about half the cost of NumPy's slice
+    # assignment for a few doubles (each copy checks shape and that both sides are doubles).
+    REF = np.ascontiguousarray(REF, dtype=np.float64)
+    slots: list[Any] = [v.data for v in (drv.q_in, drv.dq_in, drv.dqc_in, drv.ref_in)]  # Any: not a Buffer to NumPy's stubs
+    q_in, dq_in, dqc_in, ref_in = slots
     tau, dqc_next, e_out, x_out = drv.tau, drv.dqc_next, drv.e, drv.x
     torque_mode = drv.controller == "torque"
     pv = tau[:nv] if torque_mode else dqc_next[:nv]

@@ -144,3 +144,19 @@ def test_bench_controller_step_reports_both_sides_of_one_law() -> None:
     assert out["generated"] > 0 and out["pinocchio_numpy"] > 0
     assert out["ratio"] == pytest.approx(out["pinocchio_numpy"] / out["generated"])
     assert out["max_rel_difference"] <= REL
+    assert out["evaluate_over_noop"] == pytest.approx(out["generated"] / out["noop_ctypes"])
+    assert out["c_call_over_noop"] == pytest.approx(out["generated_c_only"] / out["noop_ctypes"])
+
+
+def test_a_generated_step_depends_only_on_its_own_inputs_not_on_the_calls_before() -> None:
+    """evaluate() skips re-zeroing an absent φ̇, φ̈ and takes a checked path for inputs it must convert:
+    whatever order they come in, each step equals a fresh law's, bit for bit."""
+    law = GeneratedCombinedLaw(MODEL.spec, "scaled", GAINS, 1e-3)
+    rng = np.random.default_rng(17)
+    q, dq, dq_c, ref = next(random_cases(N, 1, seed=17))
+    phis = [None, rng.normal(size=N), list(rng.normal(size=N)), rng.normal(size=2 * N)[::2], np.arange(N)]
+    cases = [(q, ref._replace(dphi=a, ddphi=b)) for a in phis for b in phis]
+    cases += [(list(q), ref._replace(dphi=None)), (q.astype(np.float32), ref), (q, ref._replace(r=list(ref.r), ddphi=None))]
+    for qq, rr in cases + cases[::-1]:
+        fresh = GeneratedCombinedLaw(MODEL.spec, "scaled", GAINS, 1e-3).evaluate(qq, dq, dq_c, rr)
+        assert np.array_equal(law.evaluate(qq, dq, dq_c, rr), fresh), (qq, rr)
