@@ -151,7 +151,9 @@ def run_all(
         try:
             with connect(scheduler, workers) as client:
                 tag = uuid.uuid4().hex[:8]  # keys of their own on a shared scheduler
-                futures = [client.submit(run_one, s, key=f"reproduce-{tag}-{s.key}", pure=False, retries=2) for s in todo]
+                # Longest first (todo is sorted so): Dask runs the highest priority first.
+                futures = [client.submit(run_one, s, key=f"reproduce-{tag}-{s.key}", pure=False, retries=2,
+                                         priority=len(todo) - i) for i, s in enumerate(todo)]
                 # As they finish, not in submission order: progress then moves whenever a run
                 # ends, instead of waiting on the longest (submitted first) and then jumping.
                 for future in as_completed(futures):
