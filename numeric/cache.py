@@ -32,7 +32,7 @@ import shutil
 import stat
 import tempfile
 import warnings
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Mapping
 
@@ -130,10 +130,12 @@ def trusted_root() -> Path:
 
 @dataclass(frozen=True)
 class Entry:
-    """A verified cache entry: its folder, and the manifest recorded when it was built."""
+    """A verified cache entry: its folder, the manifest recorded when it was built, and the
+    verified bytes of its files (read once, by :func:`lookup`, or those :func:`publish` wrote)."""
 
     path: Path
     manifest: Mapping[str, Any]
+    contents: Mapping[str, bytes] = field(default_factory=dict, repr=False)
 
     def file(self, name: str) -> Path:
         return self.path / name
@@ -228,7 +230,8 @@ def lookup(key: str, expect: Mapping[str, Any]) -> Entry | None:
     """The verified entry for ``key``, or None when there is none (or it failed a check and was discarded).
 
     ``expect`` holds manifest fields that must match (the shape: n, m, buffer sizes; the kind).
-    Digests of the files are checked when a file is read (:func:`read_verified`).
+    Every file is read once and checked against its digest here; the entry keeps those bytes,
+    so what :func:`read_verified` returns is what was checked.
     """
     path = trusted_root() / key
     if not os.path.lexists(path):
@@ -240,9 +243,7 @@ def lookup(key: str, expect: Mapping[str, Any]) -> Entry | None:
             raise
         except OSError as exc:  # removed or changed while it was read
             raise CacheEntryError(f"cache entry {path} cannot be read: {exc.strerror}") from None
-        for name in entry.digests:
-            read_verified(entry, name)
-        return entry
+        return Entry(entry.path, entry.manifest, {name: _read_checked(entry, name) for name in entry.digests})
     except CacheEntryError as exc:
         if not os.path.lexists(path):
             return None
@@ -251,11 +252,20 @@ def lookup(key: str, expect: Mapping[str, Any]) -> Entry | None:
 
 
 def read_verified(entry: Entry, name: str) -> bytes:
-    """The bytes of ``name`` in ``entry``, after checking them against the manifest's digest.
+    """The bytes of ``name`` in ``entry``, checked against the manifest's digest.
+
+    The bytes :func:`lookup` checked (or :func:`publish` wrote) when the entry holds them, else
+    read and checked now.
 
     Raises:
         CacheEntryError: the file is not ours, a symlink, or differs from what was built.
     """
+    if name in entry.contents:
+        return entry.contents[name]
+    return _read_checked(entry, name)
+
+
+def _read_checked(entry: Entry, name: str) -> bytes:
     digest = entry.digests.get(name)
     if digest is None:
         raise CacheEntryError(f"cache entry {entry.path} has no {name}")
@@ -294,14 +304,14 @@ def publish(key: str, files: Mapping[str, bytes], meta: Mapping[str, Any]) -> En
             if exc.errno not in (errno.EEXIST, errno.ENOTEMPTY):
                 raise
             shutil.rmtree(tmp, ignore_errors=True)
-            entry = lookup(key, {k: v for k, v in meta.items()})
+            entry = lookup(key, meta)
             if entry is not None:
                 return entry
             return publish(key, files, meta)
     except OSError as exc:
         shutil.rmtree(tmp, ignore_errors=True)
         raise CacheError(f"cannot write the cache entry {layout / key}: {exc.strerror}") from None
-    return Entry(final, manifest)
+    return Entry(final, manifest, dict(files))
 
 
 def private_tempdir(prefix: str) -> Path:
