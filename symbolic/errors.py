@@ -9,6 +9,7 @@ from __future__ import annotations
 __all__ = [
     "CombinedControlError",
     "RobotFileError",
+    "DescriptionError",
     "StateError",
     "GeneratedCodeMismatchError",
     "CompilerError",
@@ -31,6 +32,16 @@ class CombinedControlError(Exception):
 
 class RobotFileError(CombinedControlError, ValueError):
     """A robot file is missing, malformed, or breaks a rule of the robot-file contract."""
+
+
+class DescriptionError(RobotFileError):
+    """A robot file's URDF or MJCF description is malformed, or uses what the model does not cover.
+
+    Raised for malformed XML, a name that is not in the file (the message lists those that are),
+    a joint type that is not modelled, a closed chain on the tool's path, a missing mesh that an
+    inertia depends on, an unresolvable ``package://`` URI. A :class:`RobotFileError`, so callers
+    and the command line (exit code 2) treat it as any other bad robot file.
+    """
 
 
 class StateError(CombinedControlError, ValueError):
