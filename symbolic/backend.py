@@ -39,6 +39,7 @@ class Backend(Protocol):
     def cos(self, e: Any) -> Any: ...
     def jacobian(self, exprs: Sequence[Any], variables: Sequence[Any]) -> list[list[Any]]: ...
     def is_zero(self, e: Any) -> bool: ...
+    def is_one(self, e: Any) -> bool: ...
     def matrix(self, rows: Sequence[Sequence[Any]]) -> Any: ...
     def vector(self, items: Sequence[Any]) -> Any: ...
 
@@ -66,6 +67,9 @@ class SympyBackend:
 
     def is_zero(self, e: Any) -> bool:
         return e == 0
+
+    def is_one(self, e: Any) -> bool:
+        return e == 1
 
     def matrix(self, rows: Sequence[Sequence[Any]]) -> Any:
         return sp.Matrix([list(r) for r in rows])
@@ -97,6 +101,9 @@ class CasadiBackend:
 
     def is_zero(self, e: Any) -> bool:
         return bool(ca.SX(e).is_zero())
+
+    def is_one(self, e: Any) -> bool:
+        return bool(ca.SX(e).is_one())
 
     def matrix(self, rows: Sequence[Sequence[Any]]) -> Any:
         return ca.densify(ca.vertcat(*[ca.horzcat(*r) for r in rows]))

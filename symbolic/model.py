@@ -144,7 +144,12 @@ def _assemble(spec: RobotSpec, name: str) -> SymbolicModel:
     b = backend(name)
     q = b.symbols(spec.joint_names)
     dq = b.symbols([f"d{j}" for j in spec.joint_names])
-    lg: Lagrangian = lagrangian(spec, q, dq, b)
+    if spec.kind == "spatial":
+        from .spatial.lagrangian import spatial_lagrangian
+
+        lg: Lagrangian = spatial_lagrangian(spec, q, dq, b)  # type: ignore[arg-type]
+    else:
+        lg = lagrangian(spec, q, dq, b)
     return SymbolicModel(
         spec=spec,
         backend=name,

@@ -177,6 +177,8 @@ class RobotSpec:
     description: str = ""
     assumptions: Mapping[str, str] = field(default_factory=dict, hash=False, compare=False)
 
+    kind = "planar"
+
     @property
     def nv(self) -> int:
         """Number of velocity-controlled (platform) joints: x, y, yaw."""
@@ -321,7 +323,7 @@ def _resolve(robot: str | Path) -> Path:
     return path
 
 
-def load_robot(robot: "str | Path | RobotSpec") -> RobotSpec:
+def load_robot(robot: "str | Path | RobotSpec") -> RobotSpec:  # or a SpatialSpec (second form)
     """Read and validate a robot file.
 
     A file larger than :data:`MAX_FILE_BYTES` (1 MiB; a robot file is a few kilobytes) is
@@ -334,8 +336,8 @@ def load_robot(robot: "str | Path | RobotSpec") -> RobotSpec:
     Raises:
         RobotFileError: naming the file, table and key, and the rule broken.
     """
-    if isinstance(robot, RobotSpec):
-        return robot
+    if isinstance(robot, RobotSpec) or getattr(robot, "kind", None) == "spatial":
+        return robot  # type: ignore[return-value]
     path = _resolve(robot)
     try:
         with path.open("rb") as f:
@@ -364,6 +366,10 @@ def robot_from_dict(data: Mapping[str, Any], source: str = "<dict>") -> RobotSpe
     """Validate a robot-file table (as TOML would parse it) and build the :class:`RobotSpec`."""
     if not isinstance(data, Mapping):
         raise RobotFileError(f"{source}: the robot file must be a table, got {type(data).__name__}")
+    if is_second_form(data):
+        from .spatial.spec import spatial_from_dict
+
+        return spatial_from_dict(data, source)  # type: ignore[return-value]
     top = _check_table(data, _TOP_KEYS, source, "top level")
     plat = _check_table(top["platform"], _PLATFORM_KEYS, source, "[platform]")
     arm_raw = top["arm"]
@@ -406,6 +412,11 @@ def robot_from_dict(data: Mapping[str, Any], source: str = "<dict>") -> RobotSpe
     )
     _check_assumptions(spec, source)
     return spec
+
+
+def is_second_form(data: Mapping[str, Any]) -> bool:
+    """A robot table of the second form: a URDF/MJCF ``description`` with a ``tool`` (no [platform], [[arm]])."""
+    return "platform" not in data and "arm" not in data and ("tool" in data or "velocity" in data or "base" in data)
 
 
 def _rule_text(rule: str, quantity: str) -> str:
