@@ -26,7 +26,7 @@ from importlib import metadata
 from pathlib import Path
 from typing import Any, Sequence
 
-from symbolic.codegen import model_c_source, model_numpy_source, read_banner_hash
+from symbolic.codegen import PART_MARKER, model_c_source, model_numpy_source, read_banner_hash
 from symbolic.errors import CacheEntryError, CompilerError, GeneratedCodeMismatchError
 from symbolic.model import derive
 from symbolic.robot import ROBOTS_DIR, RobotSpec
@@ -37,6 +37,7 @@ from .cache import cache_root
 __all__ = [
     "C_FILE",
     "CFLAGS",
+    "COLD_CFLAGS",
     "Compilation",
     "GENERATED_DIR",
     "PY_FILE",
@@ -60,8 +61,27 @@ SO_FILE = "model.so"
 # -O3 without -ffast-math: the generated code must give the same doubles as the model it is
 # cross-validated against, and fast-math would let the compiler reassociate sums.
 CFLAGS = ("-O3", "-shared", "-fPIC", "-std=c99")
+#: The cold part of a file in two parts (C, Ḣ, J̇ of a spatial robot: off the control loop's
+#: path) is compiled with -O1, in parallel with the rest: a third of -O3's time on those.
+COLD_CFLAGS = ("-O1", "-fPIC", "-std=c99")
 #: The modules whose text decides what the generators write: part of every cache key.
-_GENERATOR_MODULES = ("backend", "chain", "lagrangian", "model", "codegen", "robot")
+_GENERATOR_MODULES = (
+    "backend",
+    "chain",
+    "lagrangian",
+    "model",
+    "codegen",
+    "robot",
+    "spatial/spec",
+    "spatial/reduce",
+    "spatial/resolve",
+    "spatial/chain",
+    "spatial/lagrangian",
+    "spatial/recursive",
+    "description/tree",
+    "description/urdf",
+    "description/mjcf",
+)
 
 
 def _version(dist: str) -> str:
@@ -80,7 +100,8 @@ def generator_fingerprint() -> str:
     h.update(json.dumps([_version("combined-control"), _version("casadi"), _version("sympy")]).encode())
     folder = Path(symbolic.__file__).resolve().parent
     for name in _GENERATOR_MODULES:
-        h.update(name.encode() + b"\0" + (folder / f"{name}.py").read_bytes())
+        path = folder / f"{name}.py"
+        h.update(name.encode() + b"\0" + (path.read_bytes() if path.is_file() else b"(absent)"))
     return h.hexdigest()
 
 
@@ -238,24 +259,69 @@ class Compilation:
         return self.target
 
 
-def compile_shared(c_file: Path, so_file: Path) -> Compilation:
+@dataclass
+class SplitCompilation:
+    """The two parts of a two-part file compiling in parallel; :meth:`wait` links them."""
+
+    parts: list[Compilation]
+    objects: list[Path]
+    tmp: Path
+    target: Path
+    cc: str
+
+    def wait(self) -> Path:
+        """Wait for both parts, link them into ``target`` or raise :class:`CompilerError`."""
+        try:
+            for part in self.parts:
+                part.wait()
+            cmd = [self.cc, "-shared", "-o", str(self.tmp), *map(str, self.objects), "-lm"]
+            done = subprocess.run(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, check=False)
+            if done.returncode != 0:
+                raise CompilerError(f"`{' '.join(cmd)}` failed ({done.returncode}):\n{done.stderr.decode(errors='replace')[-2000:]}")
+        finally:
+            for part in self.parts:
+                if part.process.poll() is None:
+                    part.process.kill()
+                    part.process.wait()
+            for obj in self.objects:
+                obj.unlink(missing_ok=True)
+        os.replace(self.tmp, self.target)
+        return self.target
+
+
+def compile_shared(c_file: Path, so_file: Path) -> "Compilation | SplitCompilation":
     """Start compiling ``c_file`` into ``so_file`` (atomically) and return without waiting.
 
     Not waited for so that derivation can overlap the compiler (see
-    :func:`numeric.derive_all.derive_all`); call :meth:`Compilation.wait` on the result.
+    :func:`numeric.derive_all.derive_all`); call :meth:`Compilation.wait` on the result. A file
+    in two parts (:data:`symbolic.codegen.PART_MARKER`) is compiled as two objects at once,
+    part 2 with :data:`COLD_CFLAGS`, and linked.
     """
     cc = _compiler()
     so_file.parent.mkdir(parents=True, exist_ok=True)
     tmp = so_file.with_name(f".{so_file.name}.{os.getpid()}.tmp")
-    cmd = [cc, *CFLAGS, "-o", str(tmp), str(c_file), "-lm"]
-    process = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
-    return Compilation(process, tmp, so_file, cmd)
+    if PART_MARKER not in c_file.read_text(encoding="utf-8"):
+        cmd = [cc, *CFLAGS, "-o", str(tmp), str(c_file), "-lm"]
+        process = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+        return Compilation(process, tmp, so_file, cmd)
+    parts, objects = [], []
+    hot = [f for f in CFLAGS if f != "-shared"]
+    for part, flags in ((1, hot), (2, list(COLD_CFLAGS))):
+        obj = so_file.with_name(f".{so_file.name}.{os.getpid()}.part{part}.o")
+        cmd = [cc, *flags, f"-DCC_PART={part}", "-c", "-o", str(obj), str(c_file)]
+        process = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+        parts.append(Compilation(process, obj.with_suffix(".o.tmp"), obj, cmd))
+        objects.append(obj)
+    # Each part's process writes its object directly; Compilation.wait only checks the return code.
+    for c in parts:
+        c.tmp = c.target
+    return SplitCompilation(parts, objects, tmp, so_file, cc)
 
 
 def library_key(c_text: str) -> str:
     """The cache key of the library compiled from ``c_text`` with this compiler and :data:`CFLAGS`."""
     c_digest = hashlib.sha256(c_text.encode()).hexdigest()
-    return cache_key("library", c_digest, _compiler_identity(_compiler()), " ".join(CFLAGS))
+    return cache_key("library", c_digest, _compiler_identity(_compiler()), " ".join(CFLAGS), " ".join(COLD_CFLAGS))
 
 
 def library_bytes(c_text: str, layout: Sequence[int]) -> bytes:

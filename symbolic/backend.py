@@ -100,10 +100,11 @@ class CasadiBackend:
         return [[jac[i, j] for j in range(len(variables))] for i in range(len(exprs))]
 
     def is_zero(self, e: Any) -> bool:
-        return bool(ca.SX(e).is_zero())
+        # Wrapping an SX in a new SX costs ~0.1 ms; the spatial recursions ask ~15,000 times.
+        return bool(e.is_zero() if isinstance(e, ca.SX) else ca.SX(e).is_zero())
 
     def is_one(self, e: Any) -> bool:
-        return bool(ca.SX(e).is_one())
+        return bool(e.is_one() if isinstance(e, ca.SX) else ca.SX(e).is_one())
 
     def matrix(self, rows: Sequence[Sequence[Any]]) -> Any:
         return ca.densify(ca.vertcat(*[ca.horzcat(*r) for r in rows]))

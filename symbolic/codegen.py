@@ -144,51 +144,35 @@ def _model_outputs(model: SymbolicModel, name: str) -> dict[str, Any]:
     if name == "terms":
         return {
             "H": model.H,
-            "Cdq": model.C @ model.dq,
+            "Cdq": model.Cdq if model.Cdq is not None else model.C @ model.dq,
             "g": model.g,
             "x": model.x,
             "J": model.J,
-            "Jdotdq": model.Jdot @ model.dq,
+            "Jdotdq": model.Jdotdq if model.Jdotdq is not None else model.Jdot @ model.dq,
         }
     return {name: getattr(model, name)}
 
 
-def c_source(
-    functions: Sequence[tuple[ca.Function, FunctionSpec]],
-    banner: Sequence[str],
-    dims: tuple[int, int],
-    *,
-    check_outputs: bool = False,
-) -> str:
-    """One C file with the CasADi code of ``functions``, a ``cc_<name>`` entry point each and ``cc_layout``.
+#: The marker of a generated file in two parts (see :func:`c_source`); the builder looks for it.
+PART_MARKER = "#if !defined(CC_PART) || CC_PART == 2"
 
-    Args:
-        functions: the CasADi functions and their specs, in the order of ``cc_layout``.
-        banner: the banner's lines (:func:`banner_lines`).
-        dims: (n, m), recorded in ``cc_layout``.
-        check_outputs: the entry points return −2 − j when output value j is not finite.
-    """
-    for line in banner:
-        if "*/" in line or "\\" in line or any(not c.isprintable() for c in line):
-            raise ValueError(f"banner line {line!r} could end the comment; banners are the generator's own text")
-    cg = ca.CodeGenerator("generated.c", {"with_header": False, "casadi_real": "double", "casadi_int": "long long int"})
-    for fn, _ in functions:
-        cg.add(fn)
-    body = cg.dump()
+
+def _shims(functions: Sequence[tuple[ca.Function, FunctionSpec]], check_outputs: bool) -> tuple[list[str], list[int]]:
+    """The ``cc_<name>`` entry points of ``functions`` and their (values in, values out)."""
     shims = ["", "/* Entry points: inputs end to end in `in`, outputs end to end (row-major) in `out`. */"]
-    layout = [LAYOUT_MAGIC, int(dims[0]), int(dims[1]), len(functions)]
+    sizes: list[int] = []
     for fn, spec in functions:
-        n_in = sum(fn.numel_in(i) for i in range(fn.n_in()))
         offsets_in, pos = [], 0
         for i in range(fn.n_in()):
             offsets_in.append(pos)
             pos += fn.numel_in(i)
+        n_in = pos
         offsets_out, pos = [], 0
         for i in range(fn.n_out()):
             offsets_out.append(pos)
             pos += fn.numel_out(i)
         n_out = pos
-        layout += [n_in, n_out]
+        sizes += [n_in, n_out]
         args = ", ".join(f"in + {o}" for o in offsets_in)
         ress = ", ".join(f"out + {o}" for o in offsets_out)
         if check_outputs:
@@ -210,14 +194,77 @@ def c_source(
             "}",
             "",
         ]
-    shims += [
+    return shims, sizes
+
+
+def _casadi_body(functions: Sequence[tuple[ca.Function, FunctionSpec]], prefix: str | None) -> str:
+    options: dict[str, Any] = {"with_header": False, "casadi_real": "double", "casadi_int": "long long int"}
+    if prefix:
+        options["prefix"] = prefix
+    cg = ca.CodeGenerator("generated.c", options)
+    for fn, _ in functions:
+        cg.add(fn)
+    return str(cg.dump())
+
+
+def c_source(
+    functions: Sequence[tuple[ca.Function, FunctionSpec]],
+    banner: Sequence[str],
+    dims: tuple[int, int],
+    *,
+    check_outputs: bool = False,
+    cold: Sequence[str] = (),
+) -> str:
+    """One C file with the CasADi code of ``functions``, a ``cc_<name>`` entry point each and ``cc_layout``.
+
+    Args:
+        functions: the CasADi functions and their specs, in the order of ``cc_layout``.
+        banner: the banner's lines (:func:`banner_lines`).
+        dims: (n, m), recorded in ``cc_layout``.
+        check_outputs: the entry points return −2 − j when output value j is not finite.
+        cold: names of functions off the control loop's path (C, Ḣ, J̇ of a spatial robot). When
+            given, the file has two parts, ``CC_PART`` 1 (the rest) and 2 (these), so that the
+            builder compiles them in parallel and the cold part with less optimisation: gcc
+            spends ~20 s on the 15,000-operation Christoffel matrix of a 10-joint robot at -O3.
+            Compiled without ``CC_PART`` the file is one ordinary translation unit.
+    """
+    for line in banner:
+        if "*/" in line or "\\" in line or any(not c.isprintable() for c in line):
+            raise ValueError(f"banner line {line!r} could end the comment; banners are the generator's own text")
+    head = ["/*"] + [f" * {line}" for line in banner] + [" */", ""]
+    layout = [LAYOUT_MAGIC, int(dims[0]), int(dims[1]), len(functions)]
+    hot = [f for f in functions if f[1].name not in cold]
+    cold_fns = [f for f in functions if f[1].name in cold]
+    shims, sizes = _shims(hot, check_outputs)
+    cold_shims, cold_sizes = _shims(cold_fns, check_outputs)
+    by_name = dict(zip([f[1].name for f in hot] + [f[1].name for f in cold_fns],
+                       [tuple(sizes[2 * i : 2 * i + 2]) for i in range(len(hot))]
+                       + [tuple(cold_sizes[2 * i : 2 * i + 2]) for i in range(len(cold_fns))]))
+    for _, spec in functions:
+        layout += list(by_name[spec.name])
+    layout_lines = [
         "/* The layout the loader checks before any call: magic, n, m, count, then (in, out) sizes. */",
         f"static const long long cc_layout_values[{len(layout)}] = {{{', '.join(str(v) for v in layout)}}};",
         "CASADI_SYMBOL_EXPORT const long long *cc_layout(void) { return cc_layout_values; }",
         "",
     ]
-    head = ["/*"] + [f" * {line}" for line in banner] + [" */", ""]
-    return "\n".join(head) + body + "\n".join(shims)
+    if not cold_fns:
+        return "\n".join(head) + _casadi_body(hot, None) + "\n".join(shims + layout_lines)
+    body1, body2 = _casadi_body(hot, "cc1_"), _casadi_body(cold_fns, "cc2_")
+    macros = sorted(set(re.findall(r"^#define (\w+)", body1, flags=re.M)))
+    return (
+        "\n".join(head)
+        + "#if !defined(CC_PART) || CC_PART == 1\n"
+        + body1
+        + "\n".join(shims + layout_lines)
+        + "#endif\n"
+        + "".join(f"#undef {name}\n" for name in macros)
+        + PART_MARKER
+        + "\n"
+        + body2
+        + "\n".join(cold_shims)
+        + "#endif\n"
+    )
 
 
 def model_c_source(model: SymbolicModel) -> str:
@@ -235,7 +282,8 @@ def model_c_source(model: SymbolicModel) -> str:
         )
         functions.append((fn, spec))
     banner = banner_lines(model.spec.name, model.spec.content_hash, f"CasADi {safe_label(_version('casadi'))}")
-    return c_source(functions, banner, (model.n, model.m), check_outputs=True)
+    cold = ("C", "Hdot", "Jdot") if model.spec.kind == "spatial" else ()
+    return c_source(functions, banner, (model.n, model.m), check_outputs=True, cold=cold)
 
 
 class _MathPrinter(PythonCodePrinter):

@@ -53,6 +53,10 @@ class SymbolicModel:
     J: Any
     Jdot: Any
     Hdot: Any
+    # Computed directly where the model has them (the recursions of a spatial robot); else None
+    # and read as C q̇ and J̇ q̇.
+    Cdq: Any = None
+    Jdotdq: Any = None
 
     @property
     def n(self) -> int:
@@ -144,6 +148,12 @@ def _assemble(spec: RobotSpec, name: str) -> SymbolicModel:
     b = backend(name)
     q = b.symbols(spec.joint_names)
     dq = b.symbols([f"d{j}" for j in spec.joint_names])
+    if spec.kind == "spatial" and name == "casadi":
+        from .spatial.recursive import casadi_terms
+
+        qv, dqv = b.vector(q), b.vector(dq)
+        t = casadi_terms(spec, qv, dqv)  # type: ignore[arg-type]
+        return SymbolicModel(spec=spec, backend=name, q=qv, dq=dqv, **t)
     if spec.kind == "spatial":
         from .spatial.lagrangian import spatial_lagrangian
 
