@@ -155,7 +155,7 @@ def generate(spec: RobotSpec, out: Path, *, c: bool = True, numpy: bool = True, 
     if c:
         _write_user_file(c_path, model_c_source(derive(spec, "casadi", cache=cache)))
     if numpy:
-        _write_user_file(py_path, model_numpy_source(derive(spec, "sympy", cache=cache)))
+        _write_user_file(py_path, model_numpy_source(derive(spec, numpy_backend(spec), cache=cache)))
     return Generated(c_path, py_path)
 
 
@@ -176,8 +176,13 @@ def _source_kind(which: str) -> tuple[str, str]:
     return (C_FILE, "c-source") if which == "c" else (PY_FILE, "numpy-module")
 
 
+def numpy_backend(spec: RobotSpec) -> str:
+    """The backend the NumPy module is printed from: SymPy (planar), CasADi (spatial: recursions)."""
+    return "casadi" if spec.kind == "spatial" else "sympy"
+
+
 def _fresh_source(spec: RobotSpec, which: str) -> str:
-    model = derive(spec, "casadi" if which == "c" else "sympy")
+    model = derive(spec, "casadi" if which == "c" else numpy_backend(spec))
     return model_c_source(model) if which == "c" else model_numpy_source(model)
 
 

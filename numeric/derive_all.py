@@ -61,7 +61,7 @@ def derive_all(
         (folder / build.C_FILE).write_text(c_text, encoding="utf-8")
         compilation = build.compile_shared(folder / build.C_FILE, folder / build.SO_FILE)
         try:
-            py_text = model_numpy_source(derive(spec, "sympy", cache=False))
+            py_text = model_numpy_source(derive(spec, build.numpy_backend(spec), cache=False))
             stage("NumPy module")
         finally:
             so_bytes = compilation.wait().read_bytes()

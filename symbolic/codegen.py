@@ -49,6 +49,7 @@ __all__ = [
     "c_source",
     "layout",
     "model_c_source",
+    "model_casadi_functions",
     "model_layout",
     "model_numpy_source",
     "read_banner_hash",
@@ -267,10 +268,10 @@ def c_source(
     )
 
 
-def model_c_source(model: SymbolicModel) -> str:
-    """The C source of the model functions of a CasADi-backed :class:`SymbolicModel`."""
+def model_casadi_functions(model: SymbolicModel) -> list[tuple[ca.Function, FunctionSpec]]:
+    """The model functions (:data:`MODEL_FUNCTIONS`) of a CasADi-backed model, outputs row-major."""
     if model.backend != "casadi":
-        raise ValueError("model_c_source needs a model derived with backend='casadi'")
+        raise ValueError("the model's CasADi functions need a model derived with backend='casadi'")
     functions = []
     for spec in MODEL_FUNCTIONS(model.n, model.m):
         outs = _model_outputs(model, spec.name)
@@ -281,6 +282,12 @@ def model_c_source(model: SymbolicModel) -> str:
             f"model_{spec.name}", inputs, exprs, list(spec.inputs), [o for o, _, _ in spec.outputs], {"cse": True}
         )
         functions.append((fn, spec))
+    return functions
+
+
+def model_c_source(model: SymbolicModel) -> str:
+    """The C source of the model functions of a CasADi-backed :class:`SymbolicModel`."""
+    functions = model_casadi_functions(model)
     banner = banner_lines(model.spec.name, model.spec.content_hash, f"CasADi {safe_label(_version('casadi'))}")
     cold = ("C", "Hdot", "Jdot") if model.spec.kind == "spatial" else ()
     return c_source(functions, banner, (model.n, model.m), check_outputs=True, cold=cold)
@@ -303,8 +310,12 @@ def model_numpy_source(model: SymbolicModel) -> str:
     """A readable NumPy module of the model functions of a SymPy-backed :class:`SymbolicModel`.
 
     Common subexpressions are shared (``sympy.cse``) but nothing is simplified: simplification
-    takes minutes on this model and the simplified forms evaluate slower.
+    takes minutes on this model and the simplified forms evaluate slower. A CasADi-backed model
+    (a spatial robot's recursions) is printed instruction by instruction instead
+    (:mod:`symbolic.casadi_python`).
     """
+    if model.backend == "casadi":
+        return _numpy_source_from_casadi(model)
     if model.backend != "sympy":
         raise ValueError("model_numpy_source needs a model derived with backend='sympy'")
     printer = _MathPrinter({"fully_qualified_modules": False, "standard": "python3"})
@@ -353,4 +364,27 @@ def model_numpy_source(model: SymbolicModel) -> str:
                 lines.append(f"    {o} = np.array([{rows}], dtype=float)")
             results.append(o)
         lines.append(f"    return {', '.join(results)}")
+    return "\n".join(lines) + "\n"
+
+
+def _numpy_source_from_casadi(model: SymbolicModel) -> str:
+    from .casadi_python import MATH_NAMES, python_function
+
+    qn = [str(s) for s in ca.vertsplit(model.q)]
+    banner = banner_lines(model.spec.name, model.spec.content_hash, f"CasADi {safe_label(_version('casadi'))}")
+    lines = ['"""'] + banner + [
+        "",
+        f"q = [{', '.join(qn)}] (dq: their speeds). Printed instruction by instruction from the",
+        "CasADi graphs the C file is generated from. Inputs are checked by numeric.load_model.",
+        '"""',
+        "",
+        f"from math import {', '.join(MATH_NAMES)}  # noqa: F401",
+        "",
+        "import numpy as np",
+        "",
+        f"N = {model.n}",
+        f"M = {model.m}",
+    ]
+    for fn, spec in model_casadi_functions(model):
+        lines += ["", ""] + python_function(fn, spec)
     return "\n".join(lines) + "\n"
