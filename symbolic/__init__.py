@@ -9,6 +9,7 @@ from .errors import (
     CacheError,
     CombinedControlError,
     CompilerError,
+    DescriptionError,
     DivergenceError,
     GainError,
     GeneratedCodeMismatchError,
@@ -27,9 +28,11 @@ from .lazy import lazy_exports
 if TYPE_CHECKING:  # the names below are imported on first use (SymPy and CasADi take seconds)
     from .model import SymbolicModel, closed_form, derive
     from .robot import MAX_LINKS, Link, Platform, RobotSpec, load_robot, robot_from_dict, shipped_robots
+    from .spatial.spec import SpatialSpec
 
 _LAZY = {
     **dict.fromkeys(("SymbolicModel", "closed_form", "derive"), "symbolic.model"),
+    "SpatialSpec": "symbolic.spatial.spec",
     **dict.fromkeys(
         ("MAX_LINKS", "Link", "Platform", "RobotSpec", "load_robot", "robot_from_dict", "shipped_robots"), "symbolic.robot"
     ),
@@ -41,6 +44,7 @@ __all__ = [
     "UntrustedCacheError",
     "CombinedControlError",
     "CompilerError",
+    "DescriptionError",
     "DivergenceError",
     "GainError",
     "GeneratedCodeMismatchError",
@@ -51,6 +55,7 @@ __all__ = [
     "RobotSpec",
     "ScenarioError",
     "SingularityError",
+    "SpatialSpec",
     "StateError",
     "SymbolicModel",
     "WeightError",

@@ -47,9 +47,36 @@ def spatial_lagrangian(spec: SpatialSpec, q: Sequence[Any], dq: Sequence[Any], b
     gvec = [b.const(v) for v in spec.gravity]
 
     H: Matrix = [[zero] * n for _ in range(n)]
+    # dH[l][i][j] = ∂H_ij/∂q_l by the product rule on H = Σ m Jcᵀ Jc + Wᵀ I W (W: the body-frame
+    # angular Jacobian): the factors are short sums of products of sines and cosines, cheap to
+    # differentiate, while H's entries are long sums that SymPy takes minutes over.
+    dH = [[[zero] * n for _ in range(n)] for _ in range(n)]
     g_terms: list[list[Any]] = [[] for _ in range(n)]
     V_terms = []
     revolute = [s.joint.type == "revolute" for s in red.steps]
+
+    def accumulate(scale: Any, cols: dict[int, list[Any]], metric: Matrix | None) -> None:
+        """H += scale · Σ colsᵀ M cols (M = ``metric`` or the identity), and its derivatives."""
+        keys = sorted(cols)
+        dcols = {i: b.jacobian(cols[i], list(q)) for i in keys}  # dcols[i][r][l] = ∂col_i[r]/∂q_l
+        Mcol = {i: (matvec(b, metric, cols[i]) if metric is not None else cols[i]) for i in keys}
+        for a, i in enumerate(keys):
+            for j in keys[a:]:
+                e = _sum(b, [_mul(b, cols[i][r], Mcol[j][r]) for r in range(3)])
+                if not b.is_zero(e):
+                    lo, hi = min(i, j), max(i, j)
+                    H[lo][hi] = _sum(b, [H[lo][hi], _mul(b, scale, e)])
+                for l in range(n):
+                    terms = [_mul(b, dcols[i][r][l], Mcol[j][r]) for r in range(3)]
+                    dMj = [dcols[j][r][l] for r in range(3)]
+                    if any(not b.is_zero(v) for v in dMj):
+                        Md = matvec(b, metric, dMj) if metric is not None else dMj
+                        terms += [_mul(b, cols[i][r], Md[r]) for r in range(3)]
+                    d = _sum(b, terms)
+                    if not b.is_zero(d):
+                        lo, hi = min(i, j), max(i, j)
+                        dH[l][lo][hi] = _sum(b, [dH[l][lo][hi], _mul(b, scale, d)])
+
     for k, step in enumerate(red.steps):
         if step.mass == 0 and not any(any(r) for r in step.inertia):
             continue
@@ -57,48 +84,29 @@ def spatial_lagrangian(spec: SpatialSpec, q: Sequence[Any], dq: Sequence[Any], b
         com = [b.const(v) for v in step.com]
         c = [_sum(b, [ch.p[k][i], v]) for i, v in enumerate(matvec(b, ch.R[k], com))]
         Jc = b.jacobian(c, list(q))
+        linear = {i: [Jc[r][i] for r in range(3)] for i in range(n) if any(not b.is_zero(Jc[r][i]) for r in range(3))}
+        accumulate(m, linear, None)
         for i in range(n):
-            for j in range(i, n):
-                terms = [_mul(b, Jc[r][i], Jc[r][j]) for r in range(3)]
-                s = _sum(b, terms)
-                if not b.is_zero(s):
-                    H[i][j] = _sum(b, [H[i][j], _mul(b, m, s)])
             gi = _sum(b, [_mul(b, Jc[r][i], gvec[r]) for r in range(3)])
             if not b.is_zero(gi):
                 g_terms[i].append(-_mul(b, m, gi))
         V_terms.append(-_mul(b, m, _sum(b, [_mul(b, gvec[r], c[r]) for r in range(3)])))
-        # Rotational part in the step's own frame: column i of R_kᵀ J_ω,k is R_kᵀ (world axis of joint i).
+        # Rotational part in the step's own frame: column i of W is R_kᵀ (world axis of joint i).
         I = [[b.const(v) for v in row] for row in step.inertia]
         RT = [list(r) for r in zip(*ch.R[k])]
-        cols: dict[int, list[Any]] = {}
-        for i in range(k + 1):
-            if revolute[i]:
-                cols[red.q_index[i]] = matvec(b, RT, ch.axes[i])
-        for i, wi in cols.items():
-            Iw = matvec(b, I, wi)
-            for j, wj in cols.items():
-                if j < i:
-                    continue
-                s = _sum(b, [_mul(b, wj[r], Iw[r]) for r in range(3)])
-                if not b.is_zero(s):
-                    H[i][j] = _sum(b, [H[i][j], s])
+        angular = {red.q_index[i]: matvec(b, RT, ch.axes[i]) for i in range(k + 1) if revolute[i]}
+        if angular:
+            accumulate(b.const(1.0), angular, I)
     for step, i in zip(red.steps, red.q_index):
         if step.joint.armature:
             H[i][i] = _sum(b, [H[i][i], b.const(step.joint.armature)])
     for i in range(n):
         for j in range(i):
             H[i][j] = H[j][i]
+            for l in range(n):
+                dH[l][i][j] = dH[l][j][i]
 
     g = [_sum(b, t) for t in g_terms]
-    flat = [H[i][j] for i in range(n) for j in range(i, n)]
-    dflat = b.jacobian(flat, list(q))
-    dH = [[[zero] * n for _ in range(n)] for _ in range(n)]  # dH[k][i][j] = ∂H_ij/∂q_k
-    pos = 0
-    for i in range(n):
-        for j in range(i, n):
-            for k in range(n):
-                dH[k][i][j] = dH[k][j][i] = dflat[pos][k]
-            pos += 1
 
     def christoffel(i: int, j: int, k: int) -> Any:
         total = _sum(b, [dH[k][i][j], dH[j][i][k]])

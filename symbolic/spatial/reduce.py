@@ -3,7 +3,7 @@
 Every joint on the path from the world to the tool's body becomes a :class:`Step` (in path
 order); every other joint is locked at its ``ref``, and every body is lumped, by the
 parallel-axis theorem, into the step frame it is rigidly attached to. A ``[base]`` is added as a
-body ``base`` with joints base_x (slide x), base_y (slide y) and base_yaw (hinge z) under the
+body ``holonomic_base`` with joints base_x (slide x), base_y (slide y) and base_yaw (hinge z) under the
 tool's root body.
 
 The step frames satisfy F_k = F_{k−1} · X_k · M_k(q_k) with F_{−1} the world, X_k fixed and
@@ -32,7 +32,10 @@ from ..errors import DescriptionError
 if TYPE_CHECKING:
     from .spec import Base
 
-__all__ = ["Reduced", "Step", "reduce_description"]
+__all__ = ["BASE_BODY", "Reduced", "Step", "reduce_description"]
+
+#: The body a [base] adds (joints base_x, base_y, base_yaw); URDFs often have a link "base".
+BASE_BODY = "holonomic_base"
 
 Vec3 = tuple[float, float, float]
 Mat3 = tuple[Vec3, Vec3, Vec3]
@@ -102,23 +105,27 @@ def _listing(names: Sequence[str], limit: int = 25) -> str:
 
 def with_base(desc: Description, root: str, base: "Base", source: str) -> Description:
     """``desc`` with a holonomic base body under its body ``root`` (see the module docstring)."""
-    taken = sorted({"base_x", "base_y", "base_yaw"} & set(desc.joints)) + (["base"] if any(b.name == "base" for b in desc.bodies) else [])
+    taken = sorted({"base_x", "base_y", "base_yaw"} & set(desc.joints))
     if taken:
         raise DescriptionError(
-            f"{source}: the description already has {taken}; a description with its own base joints needs no "
-            "[base] (remove the [base] table and list its joints under velocity)"
+            f"{source}: the description already has the joints {taken}; a description with its own base joints "
+            "needs no [base] (remove the [base] table and list its joints under velocity)"
+        )
+    if any(b.name == BASE_BODY for b in desc.bodies):
+        raise DescriptionError(
+            f"{source}: the description already has a body named {BASE_BODY!r}, the name [base] gives the base it adds"
         )
     joints = (
         JointNode("base_x", "prismatic", (1.0, 0.0, 0.0), limits=None),
         JointNode("base_y", "prismatic", (0.0, 1.0, 0.0), limits=None),
         JointNode("base_yaw", "revolute", (0.0, 0.0, 1.0), limits=None),
     )
-    node = BodyNode("base", None, Frame(), joints, base.mass, base.com, base.inertia)  # type: ignore[arg-type]
+    node = BodyNode(BASE_BODY, None, Frame(), joints, base.mass, base.com, base.inertia)  # type: ignore[arg-type]
     mount = Frame(base.mount, quat_from_rpy(*base.rpy)).matrix()
     bodies = [node]
     for b in desc.bodies:
         if b.name == root:
-            b = replace(b, parent="base", origin=_frame(mount @ b.origin.matrix()))
+            b = replace(b, parent=BASE_BODY, origin=_frame(mount @ b.origin.matrix()))
         bodies.append(b)
     return replace(desc, bodies=tuple(bodies))
 
@@ -159,7 +166,7 @@ def reduce_description(
     if base is not None:
         desc = with_base(desc, path_bodies[0], base, source)
         parents = {b.name: b.parent for b in desc.bodies}
-        path_bodies.insert(0, "base")
+        path_bodies.insert(0, BASE_BODY)
     if desc.closed:
         raise DescriptionError(
             f"{source}: {desc.path} has constraints that close loops ({', '.join(desc.closed)}); the model covers "
