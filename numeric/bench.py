@@ -50,9 +50,31 @@ def _with_links(spec: RobotSpec, links: int) -> RobotSpec:
     return robot_from_dict(d, source=f"{spec.source} ({links} links)")
 
 
+def _with_tool_at(spec: Any, joints: int) -> Any:
+    """A spatial robot cut after its ``joints``-th path joint: the tool at that joint's body."""
+    d = spec.to_dict()
+    d.pop("assumptions", None)
+    step = spec.reduced.steps[joints - 1]
+    body = spec.reduced.description.joints[step.joint.name][0]
+    d.update(tool=body, tool_offset=[0.0, 0.0, 0.0], name=f"{spec.name}-{joints}joints")
+    return robot_from_dict(d, source=f"{spec.source} (tool after {joints} joints)")
+
+
 def bench_derive_scaling(robot: str | RobotSpec = "paper", links: tuple[int, ...] = (1, 2, 4, 8)) -> dict[str, Any]:
-    """``derive_s`` for arms of 1, 2, 4 and 8 links and the growth exponent between 4 and 8."""
+    """``derive_s`` for arms of 1, 2, 4 and 8 links and the growth exponent between 4 and 8.
+
+    For a spatial robot: the robot cut after 4, 6, 8 and all of its path joints (the tool moved
+    to that joint's body), and the exponent between the last two.
+    """
     spec = load_robot(robot)
+    if spec.kind == "spatial":
+        counts = sorted({k for k in (4, 6, 8, spec.n) if spec.nv < k <= spec.n})
+        seconds = {str(k): _derive_seconds(_with_tool_at(spec, k)) for k in counts}
+        if len(counts) < 2:
+            return {"seconds": seconds, "target": "exponent <= ~3"}
+        a, b = counts[-2], counts[-1]
+        exponent = math.log(seconds[str(b)] / seconds[str(a)]) / math.log(b / a)
+        return {"seconds": seconds, f"exponent_{a}_to_{b}": exponent, "target": "exponent <= ~3"}
     seconds = {str(k): _derive_seconds(_with_links(spec, k)) for k in links}
     a, b = links[-2], links[-1]
     exponent = math.log(seconds[str(b)] / seconds[str(a)]) / math.log(b / a)
@@ -60,11 +82,12 @@ def bench_derive_scaling(robot: str | RobotSpec = "paper", links: tuple[int, ...
 
 
 def bench_model_eval(robot: str | RobotSpec = "paper") -> dict[str, Any]:
-    """µs for one evaluation of H, C q̇, g, J, J̇ q̇ with NumPy arrays out, beside Pinocchio.
+    """µs for one evaluation of H, C q̇, g, x, J, J̇ q̇ with NumPy arrays out, beside Pinocchio.
 
     The baseline is what a Pinocchio user writes: crba, nonLinearEffects, gravity, forward
-    kinematics, the frame Jacobian and the classical acceleration, from Python, with the
-    arrays copied out (no input checks; ours do check theirs).
+    kinematics, the tool frame's placement, Jacobian and classical acceleration, from Python,
+    with the arrays copied out (no input checks; ours do check theirs). For a spatial robot,
+    Pinocchio reads the same URDF/MJCF itself (:class:`numeric.spatial_oracles.PinocchioSpatialOracle`).
     """
     import pinocchio as pin
 
@@ -74,23 +97,37 @@ def bench_model_eval(robot: str | RobotSpec = "paper") -> dict[str, Any]:
     spec = load_robot(robot)
     c_model = load_model(spec, backend="c")
     np_model = load_model(spec, backend="numpy")
-    pmodel = pinocchio_model(spec)
-    pdata = pmodel.createData()
-    tool = pmodel.getFrameId("tool")
     rng = np.random.default_rng(0)
     q, dq = rng.uniform(-1, 1, spec.n), rng.uniform(-1, 1, spec.n)
-    zero = np.zeros(spec.n)
+    if spec.kind == "spatial":
+        # Pinocchio's own reading of the same URDF/MJCF, locked joints and base included; its
+        # configuration (cos, sin for an unbounded revolute) is made once, outside the timing.
+        from .spatial_oracles import PinocchioSpatialOracle
+
+        oracle = PinocchioSpatialOracle(spec)
+        pmodel, pdata, tool = oracle.model, oracle.data, oracle.tool
+        pq = oracle.configuration(q)
+        pdq = np.zeros(pmodel.nv)
+        pdq[oracle._iv_arr] = dq
+    else:
+        pmodel = pinocchio_model(spec)
+        pdata = pmodel.createData()
+        tool = pmodel.getFrameId("tool")
+        pq, pdq = q, dq
+    m = spec.m
+    zero = np.zeros(pmodel.nv)
     frame = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
     def pinocchio_terms() -> tuple[np.ndarray, ...]:
-        H = pin.crba(pmodel, pdata, q).copy()
-        nle = pin.nonLinearEffects(pmodel, pdata, q, dq).copy()
-        g = pin.computeGeneralizedGravity(pmodel, pdata, q).copy()
-        pin.forwardKinematics(pmodel, pdata, q, dq, zero)
-        pin.updateFramePlacements(pmodel, pdata)
-        J = pin.computeFrameJacobian(pmodel, pdata, q, tool, frame)[:2].copy()
-        a = pin.getFrameClassicalAcceleration(pmodel, pdata, tool, frame).linear[:2].copy()
-        return H, nle - g, g, J, a
+        H = pin.crba(pmodel, pdata, pq).copy()
+        nle = pin.nonLinearEffects(pmodel, pdata, pq, pdq).copy()
+        g = pin.computeGeneralizedGravity(pmodel, pdata, pq).copy()
+        pin.forwardKinematics(pmodel, pdata, pq, pdq, zero)
+        pin.updateFramePlacement(pmodel, pdata, tool)
+        x = pdata.oMf[tool].translation[:m].copy()
+        J = pin.computeFrameJacobian(pmodel, pdata, pq, tool, frame)[:m].copy()
+        a = pin.getFrameClassicalAcceleration(pmodel, pdata, tool, frame).linear[:m].copy()
+        return H, nle - g, g, x, J, a
 
     # Interleave the three so that machine load falls on all of them alike.
     results: dict[str, list[float]] = {"generated_c": [], "numpy_module": [], "pinocchio": []}

@@ -36,6 +36,11 @@ def _section(name: str) -> Callable[..., Any]:
     return getattr(importlib.import_module(module), func)  # type: ignore[no-any-return]
 
 
+#: The figures measured on a spatial robot (second-form robot file) so far; the others report
+#: why they are not (the controllers and the simulation of spatial robots are not built yet).
+SPATIAL_SECTIONS = ("derive_s", "derive_scaling", "model_eval_us", "cli_help_s")
+
+
 def run(args: argparse.Namespace) -> int:
     from symbolic.robot import load_robot
 
@@ -43,6 +48,9 @@ def run(args: argparse.Namespace) -> int:
     result: dict[str, Any] = {"robot": spec.name}
     for name in args.only or list(SECTIONS):
         start = time.perf_counter()
+        if spec.kind == "spatial" and name not in SPATIAL_SECTIONS:
+            result[name] = {"not_measured": f"{name} needs the controllers and simulation of spatial robots, not built yet"}
+            continue
         result[name] = _section(name)(spec)
         if not args.json:
             print(f"{name}: {json.dumps(result[name])}  ({time.perf_counter() - start:.1f} s)", file=sys.stderr)

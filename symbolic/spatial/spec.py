@@ -167,6 +167,33 @@ class SpatialSpec:
         text = json.dumps({**self.physical_dict(), "name": self.name}, sort_keys=True, separators=(",", ":"))
         return hashlib.sha256(text.encode()).hexdigest()
 
+    def to_dict(self) -> dict[str, Any]:
+        """The robot as a robot-file table (round-trips through :func:`symbolic.robot.robot_from_dict`).
+
+        ``description`` is the resolved file's absolute path, so that the table reads the same
+        file from anywhere; ``mass_scale`` is not a robot-file key (use :meth:`with_scaled_masses`).
+        """
+        d: dict[str, Any] = {
+            "name": self.name,
+            "description": self.description_path,
+            "tool": self.tool,
+            "tool_offset": list(self.tool_offset),
+            "task": self.task,
+            "velocity": list(self.velocity),
+            "gravity": list(self.gravity),
+        }
+        if self.base is not None:
+            b = self.base
+            base: dict[str, Any] = {"mass": b.mass, "inertia": [list(r) for r in b.inertia], "mount": list(b.mount),
+                                    "rpy": list(b.rpy), "com": list(b.com), "radius": b.radius}
+            for key in ("max_speed", "max_yaw_rate", "max_accel", "max_yaw_accel"):
+                if getattr(b, key) is not None:
+                    base[key] = getattr(b, key)
+            d["base"] = base
+        if self.assumptions:
+            d["assumptions"] = dict(self.assumptions)
+        return d
+
     def with_scaled_masses(self, factor: float) -> "SpatialSpec":
         """The same robot with every mass and inertia scaled by ``factor`` (model mismatch studies)."""
         x = _number(factor)
