@@ -42,7 +42,9 @@ def rational_states(n: int, count: int, seed: int, speed: float) -> list[ExactSt
 
 
 def _float_state(state: ExactState) -> dict[str, list[float]]:
-    t, dq = state
+    t, dq = state[0], state[1]
+    if len(state) == 3:  # a spatial robot's state carries its own float joint values
+        return state_dict(list(state[2]), [float(v) for v in dq])  # type: ignore[misc]
     # x, y are lengths, not angles: their t is reported as is (no matrix depends on them).
     q = [float(t[0]), float(t[1])] + [2.0 * float(np.arctan(float(v))) for v in t[2:]]
     return state_dict(q, [float(v) for v in dq])
@@ -170,16 +172,31 @@ def exact_checks(model: Any, weights: dict[str, Weight], count: int = 6, seed: i
         model: a :class:`numeric.NumericModel` (its robot file is derived with SymPy once).
         weights: label -> weight (user matrix weights have no exact form and are skipped).
     """
-    em = X.exact_model(model.spec)
+    spatial = model.spec.kind == "spatial"
+    if spatial:
+        # The recursions on fractions, with rational axes and rotations within ~1e-12 of the
+        # file's (numeric.exact_spatial). They give H and J exactly but no derivative, so Ḣ − 2C
+        # is left to the float check (and is skew by construction: C = ½(Ḣ + A − Aᵀ)).
+        from .exact_spatial import SpatialExactModel
+
+        em: Any = SpatialExactModel(model.spec)
+    else:
+        em = X.exact_model(model.spec)
     n, nv, m = em.n, em.nv, em.m
-    states = rational_states(n, count, seed, speed)
-    evals = [em.evaluate(t, dq) for t, dq in states]
+    states: list[Any] = rational_states(n, count, seed, speed)
+    if spatial:
+        states = [(t, dq, em.float_state(t)) for t, dq in states]
+        evals = [em.evaluate(st[0], st[1]) for st in states]
+    else:
+        evals = [em.evaluate(st[0], st[1]) for st in states]
     shared = [_shared(ev, nv) for ev in evals]
-    skew = []
-    for ev in evals:
-        K = X.sub(ev["Hdot"], X.scale(Fraction(2), ev["C"]))
-        skew.append(X.max_abs(X.add(K, X.transpose(K))))
-    out = [_record("skew_hdot_2c", "none", skew, states, n - nv, m)]
+    out = []
+    if not spatial:
+        skew = []
+        for ev in evals:
+            K = X.sub(ev["Hdot"], X.scale(Fraction(2), ev["C"]))
+            skew.append(X.max_abs(X.add(K, X.transpose(K))))
+        out.append(_record("skew_hdot_2c", "none", skew, states, n - nv, m))
     for label, weight in weights.items():
         if label == "selection" and n - nv < m:
             ranks = []

@@ -31,7 +31,10 @@ import sympy as sp
 
 from .check_result import CheckResult, expectation
 
-__all__ = ["generic_results", "symbolic_checks", "nc_reduce"]
+__all__ = ["SYMPY_SPATIAL_JOINTS", "generic_results", "symbolic_checks", "nc_reduce"]
+
+#: Spatial robots up to this many joints get the concrete Ḣ − 2C check from SymPy's closed forms.
+SYMPY_SPATIAL_JOINTS = 3
 
 _J, _Jt, _A, _K, _W = sp.symbols("J Jt A K W", commutative=False)
 _It, _Itt, _Ivt, _B = sp.symbols("I_t I_tT I_vT B", commutative=False)
@@ -133,10 +136,13 @@ def symbolic_checks(model: Any, weights: dict[str, Any]) -> list[CheckResult]:
     nt, m = model.nt, model.m
     out: list[CheckResult] = []
     t0 = time.perf_counter()
-    ok, entries = _skew_concrete(model.spec)
-    out.append(CheckResult("skew_hdot_2c", "none", "symbolic", "holds", 0.0 if ok else float("nan"), 0.0, 0, ok,
-                           note=f"the robot's own closed forms: {entries} entries of (Ḣ−2C)+(Ḣ−2C)ᵀ expand to 0 "
-                                f"({time.perf_counter() - t0:.2f} s)"))
+    # A spatial robot's closed forms are SymPy's only up to a few joints (minutes beyond); its
+    # generated code comes from the recursions, whose C = ½(Ḣ + A − Aᵀ) is checked in floats.
+    if model.spec.kind != "spatial" or model.n <= SYMPY_SPATIAL_JOINTS:
+        ok, entries = _skew_concrete(model.spec)
+        out.append(CheckResult("skew_hdot_2c", "none", "symbolic", "holds", 0.0 if ok else float("nan"), 0.0, 0, ok,
+                               note=f"the robot's own closed forms: {entries} entries of (Ḣ−2C)+(Ḣ−2C)ᵀ expand to 0 "
+                                    f"({time.perf_counter() - t0:.2f} s)"))
     results = generic_results()
     for label in weights:
         if label == "selection" and nt < m:

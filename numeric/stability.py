@@ -285,13 +285,14 @@ def bounds_at(model: NumericModel, weight: "Weight | str", q: Any, dq: Any) -> d
 
 
 def configurations(model: NumericModel, count: int, seed: int = 0) -> Array:
-    """``count`` seeded random configurations: x, y in [−1, 1] m, yaw in [−π, π], arm joints
-    uniform within their limits (or [−π, π] without)."""
+    """``count`` seeded random configurations, uniform within :func:`numeric.joint_limits.position_ranges`
+    (planar: x, y in [−1, 1] m, yaw in [−π, π], arm joints within their limits or [−π, π])."""
+    from .joint_limits import position_ranges
+
     if isinstance(count, bool) or not isinstance(count, (int, np.integer)) or count < 1:
         raise StateError(f"states must be a positive number of configurations or an (S, n) array, got {count!r}")
     rng = np.random.default_rng(seed)
-    lo = np.array([-1.0, -1.0, -np.pi] + [(l.limits or (-np.pi, np.pi))[0] for l in model.spec.arm])
-    hi = np.array([1.0, 1.0, np.pi] + [(l.limits or (-np.pi, np.pi))[1] for l in model.spec.arm])
+    lo, hi = position_ranges(model.spec)
     return lo + (hi - lo) * rng.random((int(count), model.n))
 
 
@@ -339,7 +340,8 @@ def kn_bounds(model: NumericModel, weight: Any, states: Any, dq_max: float = 1.0
         weight: a weight, a weight's name, or a sequence of them.
         states: a number of seeded random configurations (:func:`configurations`) or an
             (S, n) array of configurations.
-        dq_max: the joint-speed bound (rad/s, m/s), > 0.
+        dq_max: the joint-speed bound (rad/s, m/s), > 0, or one bound per joint (a box
+            |q̇_i| ≤ dq_max_i, e.g. :func:`numeric.joint_limits.speed_limits`).
         seed: seeds the configurations (and sampled vertices).
 
     Returns:
@@ -351,8 +353,14 @@ def kn_bounds(model: NumericModel, weight: Any, states: Any, dq_max: float = 1.0
         SingularityError: a configuration where J (or J_t for the selection weight) is singular.
         WeightError: a weight that is not positive definite at some configuration.
     """
-    if not _positive_number(dq_max):
+    if isinstance(dq_max, (list, tuple, np.ndarray)):
+        box = np.asarray(dq_max, dtype=float)
+        if box.shape != (model.n,) or not (np.isfinite(box).all() and (box > 0).all()):
+            raise StateError(f"dq_max must be a positive finite joint speed or {model.n} of them, got {dq_max!r}")
+    elif not _positive_number(dq_max):
         raise StateError(f"dq_max must be a positive finite joint speed, got {dq_max!r}")
+    else:
+        box = None
     if isinstance(states, (int, np.integer)) and not isinstance(states, bool):
         Q = configurations(model, int(states), seed)
     else:
@@ -382,7 +390,13 @@ def kn_bounds(model: NumericModel, weight: Any, states: Any, dq_max: float = 1.0
                 nr = (np.full(size, np.nan) if no_null else fr[0], fr[1], True)
             else:
                 basis = np.stack([lyapunov_metric(w, H[blk], Hd[blk, i], J[blk], nv).Mdot for i in active], axis=1)
-                fr, nr = _block_sup(metric, basis, float(dq_max), rng)
+                if box is None:
+                    fr, nr = _block_sup(metric, basis, float(dq_max), rng)
+                else:  # |q̇_i| ≤ b_i: q̇ = diag(b) u with |u_i| ≤ 1, and Ẇ is linear in q̇
+                    basis = basis * box[active][None, :, None, None]
+                    fr, nr = _block_sup(metric, basis, 1.0, rng)
+                    fr = (fr[0], fr[1] * box[active], fr[2])
+                    nr = (nr[0], nr[1] * box[active], nr[2])
             exact = exact and fr[2] and nr[2]
             for key, val in zip(cols, (fr[0], fr[1], nr[0], nr[1])):
                 cols[key].append(val)

@@ -101,9 +101,14 @@ def _lyapunov(
     except ImportError as exc:
         return {}, [f"numeric.stability.kn_bounds is not available ({exc}): no K_n bounds"]
     out: dict[str, Any] = {}
+    box: Any = speed
+    if model.spec.kind == "spatial":  # the description's velocity limits where it has them
+        from numeric.joint_limits import speed_limits
+
+        box = speed_limits(model.spec, speed)
     for label, weight in weights.items():
         try:
-            b = kn_bounds(model, [weight], states, dq_max=speed, seed=seed)[weight.name]
+            b = kn_bounds(model, [weight], states, dq_max=box, seed=seed)[weight.name]
             # None where a bound does not exist (e.g. no null space of J_t when n_t = m).
             out[label] = {k: None if b.get(k) is None or not math.isfinite(b[k]) else float(b[k]) for k in ("kn_bound_full", "kn_bound_null")}
         except CombinedControlError as exc:
@@ -115,6 +120,12 @@ def _lyapunov(
 
 
 def _proofs(spec: Any) -> tuple[list[Any], list[str]]:
+    if spec.kind == "spatial":
+        # The proofs' concrete steps evaluate SymPy's closed forms of the robot, which a spatial
+        # robot of ten joints does not have in useful time; their generic steps do not depend on
+        # the robot. The same claims are checked on this robot exactly and in floats.
+        return [], ["the paper's proofs run on planar robots (combined-control verify --robot paper); "
+                    "on this spatial robot its claims are checked symbolically (generic), exactly and in floats"]
     try:
         import proofs
     except ImportError as exc:
@@ -184,7 +195,11 @@ def run(args: argparse.Namespace) -> int:
         print()
         print(format_table(results))
         print()
-        print(f"K_n bounds (K_n = k_n I, joint speeds up to {args.speed:g}): k_n must exceed")
+        if spec.kind == "spatial":
+            print(f"K_n bounds (K_n = k_n I, joint speeds within the description's velocity limits, else {args.speed:g}): "
+                  "k_n must exceed")
+        else:
+            print(f"K_n bounds (K_n = k_n I, joint speeds up to {args.speed:g}): k_n must exceed")
         for label, b in lyap.items():
             full = "n/a" if b["kn_bound_full"] is None else f"{b['kn_bound_full']:.4g}"
             null = "n/a" if b["kn_bound_null"] is None else f"{b['kn_bound_null']:.4g}"

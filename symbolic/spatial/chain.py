@@ -75,18 +75,37 @@ def matvec(b: Backend, A: Mat, v: Vec) -> Vec:
 
 
 def _const_frame(b: Backend, quat: Sequence[float], pos: Sequence[float]) -> tuple[Mat, Vec]:
+    """A fixed transform's rotation and translation as backend constants.
+
+    A backend with a ``rotation(quat)`` method (the exact one of :mod:`numeric.exact_spatial`)
+    makes the rotation itself, so that it can be exactly orthogonal.
+    """
+    own = getattr(b, "rotation", None)
+    if own is not None:
+        return own(quat), [b.const(v) for v in pos]
     R = rotation_from_quat(quat)
     return [[b.const(_snap(R[i, j])) for j in range(3)] for i in range(3)], [b.const(_snap(v)) for v in pos]
 
 
+def _axis(b: Backend, axis: Sequence[float]) -> tuple[list[Any], Any]:
+    """A joint axis's components and a function making backend constants of numbers built from them.
+
+    A backend with a ``unit_axis(axis)`` method returns exactly unit constants itself.
+    """
+    own = getattr(b, "unit_axis", None)
+    if own is not None:
+        return list(own(axis)), lambda v: v
+    return [_snap(v) for v in axis], lambda v: b.const(_snap(v))
+
+
 def _joint_motion(b: Backend, axis: Sequence[float], pos: Sequence[float], ref: float, kind: str, qk: Any) -> tuple[Mat, Vec]:
     """M(q) = Tr(p) Rot(a, q − ref) Tr(−p) (revolute) or Tr(a (q − ref)) (prismatic)."""
-    a = [_snap(v) for v in axis]
+    a, lift = _axis(b, axis)
     d = qk if ref == 0 else qk - b.const(ref)
     one, zero = b.const(1.0), b.const(0.0)
     if kind == "prismatic":
         eye = [[one if i == j else zero for j in range(3)] for i in range(3)]
-        return eye, [_mul(b, b.const(a[i]), d) for i in range(3)]
+        return eye, [_mul(b, lift(a[i]), d) for i in range(3)]
     c, s = b.cos(d), b.sin(d)
     K = [[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]]
     # R = a aᵀ + (I − a aᵀ) cos + K sin, entry by entry, structural zeros left out.
@@ -94,9 +113,8 @@ def _joint_motion(b: Backend, axis: Sequence[float], pos: Sequence[float], ref: 
     for i in range(3):
         row = []
         for j in range(3):
-            aa = _snap(a[i] * a[j])
-            rest = _snap((1.0 if i == j else 0.0) - aa)
-            terms = [b.const(aa), _mul(b, b.const(rest), c), _mul(b, b.const(_snap(K[i][j])), s)]
+            aa = a[i] * a[j]
+            terms = [lift(aa), _mul(b, lift((1 if i == j else 0) - aa), c), _mul(b, lift(K[i][j]), s)]
             row.append(_sum(b, terms))
         R.append(row)
     p = [b.const(_snap(v)) for v in pos]
@@ -118,7 +136,8 @@ def spatial_chain(reduced: Reduced, q: Sequence[Any], b: Backend) -> SpatialChai
         R = matmul(b, R, RX)
         j = step.joint
         RM, pM = _joint_motion(b, j.axis, j.pos, j.ref, j.type, q[qi])
-        axes.append(matvec(b, R, [b.const(_snap(v)) for v in j.axis]))
+        a, lift = _axis(b, j.axis)
+        axes.append(matvec(b, R, [lift(v) for v in a]))
         p = [_sum(b, [p[i], v]) for i, v in enumerate(matvec(b, R, pM))]
         R = matmul(b, R, RM)
         Rs.append(R)
