@@ -9,12 +9,12 @@ leaves a residual of exactly zero. Three things make the chain exactly rational:
   motion from its reference): cos d = (1 − t²)/(1 + t²), sin d = 2t/(1 + t²).
 * **Joint axes** are replaced by the nearest exactly unit rational vector found by inverse
   stereographic projection, (2u, 2v, 1 − u² − v²)/(1 + u² + v²) with u, v fractions of
-  denominator at most :data:`DENOMINATOR`: within 1e-10 of the file's axis (typically 1e-12).
+  denominator :data:`DENOMINATOR`: within 1e-12 of the file's axis.
 * **Fixed rotations** (joint origins, the tool frame) come from rational quaternions q (each
-  component the nearest fraction of denominator ≤ :data:`DENOMINATOR`), R = R(q)/|q|², an
-  exactly orthogonal matrix within 1e-10 of the file's rotation (typically 1e-12).
+  component the nearest fraction of denominator :data:`DENOMINATOR`), R = R(q)/|q|², an
+  exactly orthogonal matrix within 1e-12 of the file's rotation.
 
-So the exact model is that of a robot within 1e-10 (rad, and m × 1e-10) of the description:
+So the exact model is that of a robot within 1e-12 (rad, and m × 1e-12) of the description:
 an exact identity check of it is a check of the formulas, not of the file's last digits.
 Lengths, masses and inertias are the file's decimals read as the fractions they denote
 (:func:`symbolic.backend.exact_rational`).
@@ -30,8 +30,9 @@ from symbolic.backend import exact_rational
 
 __all__ = ["DENOMINATOR", "ExactAngle", "ExactBackend", "SpatialExactModel", "rational_quaternion", "rational_unit_vector"]
 
-#: The largest denominator of the rational axes' and quaternions' parameters.
-DENOMINATOR = 10**6
+#: The denominator the rational axes' and quaternions' parameters are rounded to: 2⁻⁴¹ ≈ 4.5e-13
+#: is the largest rounding error, so the axes and rotations are within 1e-12 of the file's.
+DENOMINATOR = 2**40
 _ZERO, _ONE = Fraction(0), Fraction(1)
 
 
@@ -54,7 +55,7 @@ class ExactAngle:
 
 
 def _near(x: float) -> Fraction:
-    return Fraction(x).limit_denominator(DENOMINATOR)
+    return Fraction(round(x * DENOMINATOR), DENOMINATOR)
 
 
 def rational_unit_vector(a: Sequence[float]) -> tuple[Fraction, Fraction, Fraction]:

@@ -26,7 +26,7 @@ def test_rational_axes_are_exactly_unit_and_close_to_the_file() -> None:
         u = np.asarray(a) / np.linalg.norm(a)
         r = rational_unit_vector(u)
         assert sum(v * v for v in r) == 1
-        assert np.abs(np.array([float(v) for v in r]) - u).max() < 1e-10
+        assert np.abs(np.array([float(v) for v in r]) - u).max() < 2e-12
 
 
 def test_rational_rotations_are_exactly_orthogonal_and_close_to_the_file() -> None:
@@ -37,7 +37,7 @@ def test_rational_rotations_are_exactly_orthogonal_and_close_to_the_file() -> No
         for i in range(3):
             for j in range(3):
                 assert sum(R[k][i] * R[k][j] for k in range(3)) == (1 if i == j else 0)
-        assert np.abs(np.array(R, dtype=float) - rotation_from_quat(quat)).max() < 1e-10
+        assert np.abs(np.array(R, dtype=float) - rotation_from_quat(quat)).max() < 2e-12
 
 
 @pytest.mark.parametrize("robot", ["panda-on-base", "ur5-on-base", "kinova-on-base"])
