@@ -47,7 +47,7 @@ CASES = {
     "ball joint on the path": ("x.xml", MJCF_BALL, "tip", ["'ball'", "refused"], ["j1"]),
     "closed chain in a URDF": ("x.urdf", _urdf(_joint("j1", "root", "a"), _joint("j2", "a", "b"), _joint("j3", "root", "b")), "b",
                                ["closed chain", "'j2'", "'j3'"]),
-    "closed chain in an MJCF": ("x.xml", MJCF_LOOP, "b", ["close loops", "open chains"], ["j1"]),
+    "closed chain in an MJCF": ("x.xml", MJCF_LOOP, "b", ["close a loop through the path", "open chains"], ["j1"]),
     "zero masses that make H singular": (
         "x.urdf", GOOD.replace(LINK.format("b"), '<link name="b"/>').replace(LINK.format("a"), '<link name="a"/>'), "b",
         ["'j2' moves no mass", "H is singular"]),

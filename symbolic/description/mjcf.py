@@ -177,6 +177,7 @@ def _drop_missing_assets(spec: mujoco.MjSpec, folder: Path, where: str) -> None:
     strip = bool(spec.strippath)
     fromgeom = spec.compiler.inertiafromgeom
     low, high = spec.compiler.inertiagrouprange
+    needs: dict[str, list[str]] = {}  # body -> the missing assets its inertia is computed from
     for kind, assets, attribute in (("mesh", spec.meshes, "meshname"), ("hfield", spec.hfields, "hfieldname")):
         for asset in list(assets):
             if not asset.file:
@@ -191,15 +192,16 @@ def _drop_missing_assets(spec: mujoco.MjSpec, folder: Path, where: str) -> None:
                     fromgeom == mujoco.mjtInertiaFromGeom.mjINERTIAFROMGEOM_AUTO and not body.explicitinertial
                 )
                 if needed and low <= geom.group <= high and body is not spec.worldbody:
-                    name = body.name or "(unnamed)"
-                    raise DescriptionError(
-                        f"{where}: body {name!r}'s inertia is computed from {kind} {asset.name!r}, "
-                        f"whose file {str(file)!r} is missing; add an <inertial> to {name!r} or "
-                        f"supply the {kind}"
-                    )
+                    needs.setdefault(body.name or "(unnamed)", []).append(f"{kind} {asset.name!r} ({str(file)!r})")
             for geom in users:
                 spec.delete(geom)
             spec.delete(asset)
+    if needs:
+        listed = "; ".join(f"body {b!r} from {', '.join(sorted(set(a)))}" for b, a in needs.items())
+        raise DescriptionError(
+            f"{where}: {len(needs)} bod{'y' if len(needs) == 1 else 'ies'}' inertia is computed from files that are "
+            f"missing: {listed}; add an <inertial> to {'it' if len(needs) == 1 else 'each'} or supply the files"
+        )
     for texture in list(spec.textures):
         files = [f for f in (texture.file, *texture.cubefiles) if f]
         if files and not all(_asset_path(folder, texture.compiler.texturedir, f, strip).exists() for f in files):
@@ -325,9 +327,26 @@ def _description(model: Any, path: str, digest: str) -> Description:
             )
         )
     equalities = _names(model, mujoco.mjtObj.mjOBJ_EQUALITY, model.neq, "equality")
-    closed = tuple(
-        equalities[e]
-        for e in range(model.neq)
-        if model.eq_active0[e] and mujoco.mjtEq(int(model.eq_type[e])) in CLOSING_EQUALITIES
-    )
-    return Description("mjcf", path, digest, tuple(nodes), gravity=_vec3(model.opt.gravity), closed=closed)
+    active = [e for e in range(model.neq)
+              if model.eq_active0[e] and mujoco.mjtEq(int(model.eq_type[e])) in CLOSING_EQUALITIES]
+    closed = tuple(equalities[e] for e in active)
+    constraints = tuple((equalities[e], *_tied(model, e, bodies, joints)) for e in active)
+    return Description("mjcf", path, digest, tuple(nodes), gravity=_vec3(model.opt.gravity), closed=closed,
+                       constraints=constraints)
+
+
+def _tied(model: Any, e: int, bodies: list[str], joints: list[str]) -> tuple[tuple[str, ...], tuple[str, ...]]:
+    """The bodies a connect/weld equality ties (world as "world") and the joints a joint equality couples.
+
+    A tendon equality returns nothing known (its joints are not followed here), which the
+    robot-file check treats as touching the path.
+    """
+    kind = mujoco.mjtEq(int(model.eq_type[e]))
+    ids = (int(model.eq_obj1id[e]), int(model.eq_obj2id[e]))
+    if kind == _EQ.mjEQ_JOINT:
+        return (), tuple(joints[j] for j in ids if j >= 0)
+    if kind in (_EQ.mjEQ_CONNECT, _EQ.mjEQ_WELD):
+        if int(model.eq_objtype[e]) == int(mujoco.mjtObj.mjOBJ_SITE):
+            ids = tuple(int(model.site_bodyid[i]) for i in ids)
+        return tuple("world" if b == 0 else bodies[b] for b in ids), ()
+    return (), ()

@@ -138,6 +138,8 @@ class Description:
         gravity: the file's gravity (MJCF ``<option gravity>``), or None (URDF has none).
         closed: names of constraints that close a loop (MJCF ``<equality>`` connect/weld/joint
             between bodies), for the robot-file check to refuse when they touch the path.
+        constraints: each of those constraints as (name, the bodies it ties, the joints it
+            couples); an empty body and joint list means "unknown: treat as touching the path".
     """
 
     kind: str
@@ -146,6 +148,7 @@ class Description:
     bodies: tuple[BodyNode, ...]
     gravity: Vec3 | None = None
     closed: tuple[str, ...] = ()
+    constraints: tuple[tuple[str, tuple[str, ...], tuple[str, ...]], ...] = ()
 
     def body(self, name: str) -> BodyNode:
         """The body called ``name`` (KeyError naming the bodies there are)."""

@@ -167,11 +167,6 @@ def reduce_description(
         desc = with_base(desc, path_bodies[0], base, source)
         parents = {b.name: b.parent for b in desc.bodies}
         path_bodies.insert(0, BASE_BODY)
-    if desc.closed:
-        raise DescriptionError(
-            f"{source}: {desc.path} has constraints that close loops ({', '.join(desc.closed)}); the model covers "
-            "open chains only (remove the <equality> elements or make them inactive)"
-        )
     on_path = set(path_bodies)
     steps: list[dict] = []
     attach: dict[str, tuple[int, np.ndarray]] = {}
@@ -206,6 +201,7 @@ def reduce_description(
             s["bodies"].append(b.name)
     if not steps:
         raise DescriptionError(f"{source}: no joint moves the tool {tool!r} (every body on its path is fixed)")
+    _check_constraints(desc, attach, [s["joint"].name for s in steps], source)
     if attach[tool_body][0] != len(steps) - 1:
         raise AssertionError("the tool's body must be attached to the last step")
     if len(steps) > MAX_PATH_JOINTS:
@@ -253,6 +249,32 @@ def reduce_description(
     reduced = Reduced(tuple(out), q_index, _frame(attach[tool_body][1] @ tool_in_body), tuple(locked), desc)
     _check_every_joint_moves_mass(reduced, source)
     return reduced
+
+
+def _check_constraints(desc: Description, attach: dict[str, tuple[int, np.ndarray]], path_joints: list[str], source: str) -> None:
+    """Refuse a constraint that closes a loop through the path; allow one among locked bodies.
+
+    After locking, every body is rigid with one step frame (or the world). A connect or weld
+    between bodies rigid with the same frame changes nothing (a gripper's four-bar linkage, its
+    joints locked); between different frames it closes a loop through the path's joints. A
+    joint equality that couples a path joint is refused too.
+    """
+    known = {c[0] for c in desc.constraints}
+    unknown = [name for name in desc.closed if name not in known]
+    bad = list(unknown)
+    for name, bodies, joints in desc.constraints:
+        if not bodies and not joints:
+            bad.append(name)
+        elif joints and any(j in path_joints for j in joints):
+            bad.append(name)
+        elif bodies and len({attach[b][0] if b in attach else -1 for b in bodies}) > 1:
+            bad.append(name)
+    if bad:
+        raise DescriptionError(
+            f"{source}: {desc.path} has constraints that close a loop through the path to the tool "
+            f"({', '.join(bad)}); the model covers open chains only (remove those <equality> elements or make them "
+            "inactive; constraints among locked, off-path bodies are allowed)"
+        )
 
 
 def _check_every_joint_moves_mass(reduced: Reduced, source: str) -> None:
