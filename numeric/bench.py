@@ -104,7 +104,7 @@ def bench_model_eval(robot: str | RobotSpec = "paper") -> dict[str, Any]:
         # configuration (cos, sin for an unbounded revolute) is made once, outside the timing.
         from .spatial_oracles import PinocchioSpatialOracle
 
-        oracle = PinocchioSpatialOracle(spec)
+        oracle = PinocchioSpatialOracle(spec)  # type: ignore[arg-type]
         pmodel, pdata, tool = oracle.model, oracle.data, oracle.tool
         pq = oracle.configuration(q)
         pdq = np.zeros(pmodel.nv)

@@ -23,12 +23,12 @@ def position_ranges(spec: Any) -> tuple[np.ndarray, np.ndarray]:
         lo = [-1.0, -1.0, -np.pi] + [(link.limits or (-np.pi, np.pi))[0] for link in spec.arm]
         hi = [1.0, 1.0, np.pi] + [(link.limits or (-np.pi, np.pi))[1] for link in spec.arm]
         return np.array(lo), np.array(hi)
-    lo, hi = np.zeros(spec.n), np.zeros(spec.n)
+    low, high = np.zeros(spec.n), np.zeros(spec.n)
     for step, i in zip(spec.reduced.steps, spec.reduced.q_index):
         j = step.joint
         default = (-np.pi, np.pi) if j.type == "revolute" else (-1.0, 1.0)
-        lo[i], hi[i] = j.limits if j.limits is not None else default
-    return lo, hi
+        low[i], high[i] = j.limits if j.limits is not None else default
+    return low, high
 
 
 def speed_limits(spec: Any, default: float) -> np.ndarray:

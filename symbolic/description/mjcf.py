@@ -342,7 +342,7 @@ def _tied(model: Any, e: int, bodies: list[str], joints: list[str]) -> tuple[tup
     robot-file check treats as touching the path.
     """
     kind = mujoco.mjtEq(int(model.eq_type[e]))
-    ids = (int(model.eq_obj1id[e]), int(model.eq_obj2id[e]))
+    ids: tuple[int, ...] = (int(model.eq_obj1id[e]), int(model.eq_obj2id[e]))
     if kind == _EQ.mjEQ_JOINT:
         return (), tuple(joints[j] for j in ids if j >= 0)
     if kind in (_EQ.mjEQ_CONNECT, _EQ.mjEQ_WELD):

@@ -77,7 +77,7 @@ class Reduced:
     def scaled(self, factor: float) -> "Reduced":
         """Every mass and inertia scaled by ``factor``."""
         steps = tuple(
-            replace(s, mass=s.mass * factor, inertia=tuple(tuple(v * factor for v in r) for r in s.inertia))  # type: ignore[misc]
+            replace(s, mass=s.mass * factor, inertia=tuple(tuple(v * factor for v in r) for r in s.inertia))  # type: ignore[arg-type]
             for s in self.steps
         )
         return replace(self, steps=steps)
