@@ -29,6 +29,17 @@ _BINARY = {
     ca.OP_HYPOT: "hypot({0}, {1})",
     ca.OP_FMIN: "min({0}, {1})",
     ca.OP_FMAX: "max({0}, {1})",
+    # Comparisons and logic are 0.0 or 1.0, as C's (x<y), (x&&y) are 0 or 1 in a double; any
+    # non-zero (NaN included) is true in both languages.
+    ca.OP_LT: "float({0} < {1})",
+    ca.OP_LE: "float({0} <= {1})",
+    ca.OP_EQ: "float({0} == {1})",
+    ca.OP_NE: "float({0} != {1})",
+    ca.OP_AND: "float(bool({0}) and bool({1}))",
+    ca.OP_OR: "float(bool({0}) or bool({1}))",
+    # C's (c?x:0): the unselected x is computed all the same (an SX graph has no jumps), so it
+    # must be finite in Python, which raises on 1/0 where C returns inf.
+    ca.OP_IF_ELSE_ZERO: "({1} if {0} else 0.0)",
 }
 _UNARY = {
     ca.OP_ASSIGN: "{0}",
@@ -46,6 +57,8 @@ _UNARY = {
     ca.OP_ATAN: "atan({0})",
     ca.OP_EXP: "exp({0})",
     ca.OP_LOG: "log({0})",
+    ca.OP_NOT: "float(not {0})",
+    ca.OP_SIGN: "(-1.0 if {0} < 0 else 1.0 if {0} > 0 else {0})",
 }
 #: What a printed module must import from math.
 MATH_NAMES = ("acos", "asin", "atan", "atan2", "cos", "exp", "hypot", "log", "sin", "sqrt", "tan")
