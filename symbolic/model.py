@@ -34,10 +34,18 @@ OUTPUTS = ("H", "C", "g", "x", "J", "Jdot", "Hdot")
 class SymbolicModel:
     """H, C, g, x, J, J̇, Ḣ of a robot as SymPy matrices or CasADi SX, with the Eq. 2 blocks.
 
+    For a robot file of the second form with ``task = "pose"`` (m = 6), x = [p; φ]: p the tool
+    point and φ = log(R) the rotation vector of the tool's orientation R (|φ| ≤ π), and J is the
+    geometric Jacobian [J_p; J_ω] (J_ω's column i the world axis of revolute joint i, 0 for a
+    prismatic one), so that J q̇ = [ṗ; ω], **not** d/dt of x; J̇ is d/dt of that J and J̇ q̇ =
+    [the point's acceleration; the angular acceleration] at q̈ = 0 (:mod:`.spatial.recursive`).
+    CasADi only: SymPy has no model of a pose task (:mod:`.spatial.lagrangian`).
+
     Attributes:
         spec: the robot.
         backend: ``"sympy"`` or ``"casadi"``.
         q, dq: the joint position and speed symbols, as column matrices.
+        R: the tool's orientation (3x3) of a spatial robot, whatever its task; None for the first form.
     """
 
     spec: RobotSpec
@@ -57,6 +65,9 @@ class SymbolicModel:
     # and read as C q̇ and J̇ q̇.
     Cdq: Any = None
     Jdotdq: Any = None
+    # The tool's orientation in the world (3x3) of a spatial robot, every task; None for the
+    # first form (the planar robot's generated code has no R).
+    R: Any = None
 
     @property
     def n(self) -> int:
@@ -135,11 +146,14 @@ class SymbolicModel:
         return {name: getattr(self, name) for name in names}
 
     def casadi_function(self, name: str) -> ca.Function:
-        """A CasADi Function of (q) or (q, dq) for one of H, C, g, x, J, Jdot, Hdot."""
+        """A CasADi Function of (q) or (q, dq) for one of H, C, g, x, J, Jdot, Hdot (and R, spatial robots)."""
         if self.backend != "casadi":
             raise ValueError("casadi_function needs the model derived with backend='casadi'")
         expr = getattr(self, name)
-        inputs = [self.q] if name in ("H", "g", "x", "J") else [self.q, self.dq]
+        if expr is None:
+            only = " (the tool rotation R is generated for robot files of the second form)" if name == "R" else ""
+            raise ValueError(f"the model of robot {self.spec.name!r} has no {name!r}{only}")
+        inputs = [self.q] if name in ("H", "g", "x", "J", "R") else [self.q, self.dq]
         names = ["q"] if len(inputs) == 1 else ["q", "dq"]
         return ca.Function(name, inputs, [expr], names, [name])
 
@@ -154,10 +168,13 @@ def _assemble(spec: RobotSpec, name: str) -> SymbolicModel:
         qv, dqv = b.vector(q), b.vector(dq)
         t = casadi_terms(spec, qv, dqv)  # type: ignore[arg-type]
         return SymbolicModel(spec=spec, backend=name, q=qv, dq=dqv, **t)
+    R = None
     if spec.kind == "spatial":
+        from .spatial.chain import spatial_chain
         from .spatial.lagrangian import spatial_lagrangian
 
         lg: Lagrangian = spatial_lagrangian(spec, q, dq, b)  # type: ignore[arg-type]
+        R = b.matrix(spatial_chain(spec.reduced, q, b).tool_R)  # type: ignore[attr-defined]
     else:
         lg = lagrangian(spec, q, dq, b)
     return SymbolicModel(
@@ -174,6 +191,7 @@ def _assemble(spec: RobotSpec, name: str) -> SymbolicModel:
         J=b.matrix(lg.J),
         Jdot=b.matrix(lg.Jdot),
         Hdot=b.matrix(lg.Hdot),
+        R=R,
     )
 
 

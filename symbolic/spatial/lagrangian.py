@@ -16,6 +16,14 @@ the Christoffel form,
 
 so that Ḣ − 2C is skew-symmetric. The task x is the tool point (x, y for "planar", x, y, z for
 "position"), J = ∂x/∂q and J̇ = Σ_k ∂J/∂q_k q̇_k.
+
+For "pose" (m = 6), x = [p; φ] with φ = log(R) the rotation vector of the tool's orientation
+(:func:`.recursive.rotation_vector`) and J the geometric Jacobian [∂p/∂q; J_ω], J_ω's column i
+the world axis of revolute joint i (0 for prismatic), so that J q̇ = [ṗ; ω], not d/dt of x;
+J̇ is still Σ_k ∂J/∂q_k q̇_k. With the CasADi backend only: φ needs branches (Shepperd's
+quaternion, atan2) that make no closed form worth reading, so ``task = "pose"`` with SymPy
+raises NotImplementedError. H, C, g do not depend on the task (derive the same robot with
+``task = "position"`` for their closed forms), and x, J, J̇ of a pose come from the CasADi model.
 """
 
 from __future__ import annotations
@@ -25,6 +33,7 @@ from typing import Any, Sequence
 from ..backend import Backend
 from ..lagrangian import Lagrangian
 from .chain import _mul, _sum, matvec, spatial_chain
+from .recursive import rotation_vector
 from .spec import SpatialSpec
 
 __all__ = ["spatial_lagrangian"]
@@ -37,9 +46,18 @@ def _transpose(M: Matrix) -> Matrix:
 
 
 def spatial_lagrangian(spec: SpatialSpec, q: Sequence[Any], dq: Sequence[Any], b: Backend) -> Lagrangian:
-    """Derive the model of a second-form robot at symbols ``q``, ``dq`` (q order) with backend ``b``."""
-    if spec.task == "pose":
-        raise NotImplementedError("task 'pose' is not modelled yet; use 'position' or 'planar'")
+    """Derive the model of a second-form robot at symbols ``q``, ``dq`` (q order) with backend ``b``.
+
+    Raises:
+        NotImplementedError: task "pose" with the SymPy backend (see the module docstring).
+    """
+    if spec.task == "pose" and b.name != "casadi":
+        raise NotImplementedError(
+            f"{spec.name}: task 'pose' has no SymPy model (backend {b.name!r}): the rotation vector log(R) has "
+            "no closed form worth reading. Derive it with backend='casadi' for x, J, J̇ "
+            "(symbolic.model.derive(robot, 'casadi')); H, C and g do not depend on the task, so the same robot "
+            "with task = 'position' gives their SymPy closed forms"
+        )
     n = spec.n
     red = spec.reduced
     ch = spatial_chain(red, q, b)
@@ -126,10 +144,19 @@ def spatial_lagrangian(spec: SpatialSpec, q: Sequence[Any], dq: Sequence[Any], b
             row.append(_sum(b, terms))
         C.append(row)
     Hdot = [[_sum(b, [_mul(b, dH[k][i][j], dq[k]) for k in range(n)]) for j in range(n)] for i in range(n)]
-    x = ch.tool_p[: spec.m]
-    J = b.jacobian(x, list(q))
+    if spec.task == "pose":
+        x = list(ch.tool_p) + rotation_vector(b, ch.tool_R)
+        Jw = [[zero] * n for _ in range(3)]
+        for k, i in enumerate(red.q_index):
+            if revolute[k]:
+                for r in range(3):
+                    Jw[r][i] = ch.axes[k][r]
+        J = b.jacobian(ch.tool_p, list(q)) + Jw
+    else:
+        x = ch.tool_p[: spec.m]
+        J = b.jacobian(x, list(q))
     flatJ = [e for r in J for e in r]
     dJ = b.jacobian(flatJ, list(q))
-    Jdot = [[_sum(b, [_mul(b, dJ[r * n + c][k], dq[k]) for k in range(n)]) for c in range(n)] for r in range(len(x))]
+    Jdot = [[_sum(b, [_mul(b, dJ[r * n + c][k], dq[k]) for k in range(n)]) for c in range(n)] for r in range(len(J))]
     T = _sum(b, [_mul(b, _mul(b, H[i][j], dq[i]), dq[j]) for i in range(n) for j in range(n)]) / 2
     return Lagrangian(T=T, V=_sum(b, V_terms), H=H, C=C, g=g, x=list(x), J=J, Jdot=Jdot, Hdot=Hdot)

@@ -18,6 +18,23 @@ subspace is S = (w, o × w) for a revolute joint of axis w through o, (0, w) for
     J_{:,i} = w_i \\times (x - o_i) \\text{ or } w_i,\\qquad
     \\dot J \\dot q = a_x + \\dot\\omega \\times x + \\omega \\times v_x .
 
+For the task "pose" (m = 6) the task is x = [p; φ], p the tool point and φ = log(R) the
+rotation vector of the tool's orientation R in the world (:func:`rotation_vector`, |φ| ≤ π),
+and J is the geometric Jacobian, not ∂x/∂q:
+
+.. math::
+
+    J = \\begin{bmatrix} J_p \\\\ J_\\omega \\end{bmatrix},\\qquad
+    J_{\\omega,:,i} = w_i \\text{ (revolute) or } 0 \\text{ (prismatic)},\\qquad
+    J\\dot q = \\begin{bmatrix} \\dot p \\\\ \\omega \\end{bmatrix},\\qquad
+    \\dot J\\dot q = \\begin{bmatrix} a_x + \\dot\\omega \\times x + \\omega \\times v_x \\\\ \\dot\\omega \\end{bmatrix},
+
+ω the tool's angular velocity (world frame) and ω̇ its angular acceleration at q̈ = 0, the
+angular part of the last step's A. The angular rows of J q̇ are ω, not dφ/dt: φ̇ = J_l(φ)⁻¹ ω
+with J_l the left Jacobian of SO(3), so controllers feed back an orientation error
+(:func:`numeric.orientation.orientation_error`) rather than differences of φ.
+Every robot also has the tool's orientation R itself (``R``, all tasks).
+
 In world coordinates a chain's composite inertia is a plain sum, so CRBA needs no transforms.
 C (Christoffel) and Ḣ, J̇ are derived from these graphs by automatic differentiation:
 C = ½(Ḣ + A − Aᵀ) with A = ∂(H q̇)/∂q, which is the Christoffel matrix (C_ij = Σ_k Γ_ijk q̇_k);
@@ -32,7 +49,10 @@ from ..backend import Backend
 from .chain import _mul, _sum, matmul, matvec, spatial_chain
 from .spec import SpatialSpec
 
-__all__ = ["RecursiveModel", "recursive_model"]
+__all__ = ["SMALL_ANGLE", "RecursiveModel", "casadi_terms", "recursive_model", "rotation_vector"]
+
+#: Below this |v| (the sine of half the angle), φ = 2 v: the limit's error is O(|v|³) = 1e-36.
+SMALL_ANGLE = 1e-12
 
 Vec = list[Any]
 
@@ -58,7 +78,7 @@ def _scale(b: Backend, s: Any, v: Vec) -> Vec:
 
 
 class RecursiveModel:
-    """H, C q̇, g, x, J, J̇ q̇ of a second-form robot as backend expressions (see the module docstring)."""
+    """H, C q̇, g, x, J, J̇ q̇ and the tool's R of a second-form robot as backend expressions (module docstring)."""
 
     def __init__(self, spec: SpatialSpec, q: Sequence[Any], dq: Sequence[Any], b: Backend) -> None:
         red = spec.reduced
@@ -78,7 +98,7 @@ class RecursiveModel:
                 o = _add(b, ch.p[k], matvec(b, ch.R[k], [b.const(v) for v in step.joint.pos]))
                 S.append((w, _cross(b, o, w)))
         # Each step's lumped body: mass, world COM, world rotational inertia about the COM.
-        bodies = []
+        bodies: list[Any] = []  # (mass, world COM, world inertia), or None for a massless step
         for k, step in enumerate(red.steps):
             if step.mass == 0 and not any(any(r) for r in step.inertia):
                 bodies.append(None)
@@ -171,21 +191,36 @@ class RecursiveModel:
             if step.joint.armature:
                 p[i] = _sum(b, [p[i], _mul(b, b.const(step.joint.armature), dq[i])])
         self.H, self.Cdq, self.g, self.momentum = H, Cdq, g, p
-        self.x, self.J, self.Jdotdq = list(x[:m_task]), J[:m_task], Jdq[:m_task]
+        self.R = ch.tool_R
+        if spec.task == "pose":
+            # Geometric Jacobian: the angular rows are the joints' world axes (S_k's angular part,
+            # 0 for a prismatic joint), and ω̇ at q̈ = 0 is the angular part of the last A.
+            Jw: list[list[Any]] = [[zero] * n for _ in range(3)]
+            for k in range(n):
+                for r in range(3):
+                    Jw[r][idx[k]] = S[k][0][r]
+            self.x = list(x) + rotation_vector(b, ch.tool_R)
+            self.J, self.Jdotdq = J + Jw, list(Jdq) + list(aw)
+        else:
+            self.x, self.J, self.Jdotdq = list(x[:m_task]), J[:m_task], Jdq[:m_task]
         self.V = -_sum(b, [_dot(b, gvec, _scale(b, bd[0], bd[1])) for bd in bodies if bd is not None])
 
 
 def recursive_model(spec: SpatialSpec, q: Sequence[Any], dq: Sequence[Any], b: Backend) -> RecursiveModel:
-    """The recursions of the module docstring at symbols ``q``, ``dq`` (q order) with backend ``b``."""
-    if spec.task == "pose":
-        raise NotImplementedError("task 'pose' is not modelled yet; use 'position' or 'planar'")
+    """The recursions of the module docstring at symbols ``q``, ``dq`` (q order) with backend ``b``.
+
+    Raises:
+        NotImplementedError: task "pose" with a backend other than CasADi (:func:`rotation_vector`).
+    """
     return RecursiveModel(spec, q, dq, b)
 
 
 def casadi_terms(spec: SpatialSpec, q: Any, dq: Any) -> dict[str, Any]:
     """The CasADi SX model of a second-form robot: the recursions, and C, Ḣ, J̇ by differentiating them.
 
-    Returns H, C, g, x, J, Jdot, Hdot, Cdq, Jdotdq, T, V as SX (matrices, column vectors).
+    Returns H, C, g, x, J, Jdot, Hdot, Cdq, Jdotdq, T, V and R (the tool's orientation, 3x3) as
+    SX (matrices, column vectors). For the task "pose", x = [p; φ] and J is the geometric
+    Jacobian (J q̇ = [ṗ; ω], see the module docstring); Jdot = d/dt of that J, by AD.
     """
     import casadi as ca
 
@@ -217,4 +252,70 @@ def casadi_terms(spec: SpatialSpec, q: Any, dq: Any) -> dict[str, Any]:
         "Jdotdq": b.vector(rm.Jdotdq),
         "T": ca.dot(dq, Hdq) / 2,
         "V": rm.V,
+        "R": b.matrix(rm.R),
     }
+
+
+def rotation_vector(b: Backend, R: list[Vec]) -> Vec:
+    """φ = log(R), the rotation vector of a rotation matrix of CasADi scalars: R = exp([φ]×), |φ| ≤ π.
+
+    Through the unit quaternion (w, v) of R by Shepperd's method: of the four squares
+
+    .. math::
+
+        4w^2 = 1 + t,\\quad 4v_i^2 = 1 + 2R_{ii} - t \\qquad (t = \\operatorname{tr} R)
+
+    the largest (which is at least 1, since they sum to 4) gives its component by a square root
+    and the other three come from sums and differences of off-diagonal entries divided by it,
+    so no branch divides by a small number (a plain w = ½√(1 + t) loses everything near π).
+    Then w ≥ 0 is chosen (the shortest rotation) and
+
+    .. math::
+
+        \\varphi = 2\\,\\operatorname{atan2}(|v|, w)\\, \\frac{v}{|v|}
+        \\quad (|v| \\ge 10^{-12}),\\qquad \\varphi = 2v \\quad (|v| < 10^{-12}),
+
+    accurate at every angle (acos of the trace would lose half the digits near 0 and π). At
+    exactly π (w = 0) φ and −φ are the same rotation; the selected branch's sign decides which.
+
+    The branches are selected with ``if_else``, which in an SX graph evaluates them all: the
+    square roots' arguments are floored at ½ and |v| at 10⁻¹² so that the unselected branches
+    stay finite (the selected one is never floored), and the generated Python, which raises on
+    a division by zero where C returns inf, computes what C does.
+
+    Raises:
+        NotImplementedError: ``b`` is not the CasADi backend (SymPy has no closed form worth
+            reading; derive the model with backend "casadi").
+    """
+    if b.name != "casadi":
+        raise NotImplementedError(
+            f"the rotation vector log(R) of a 'pose' task is built with CasADi only, not with backend {b.name!r}; "
+            "derive the model with backend='casadi'"
+        )
+    import casadi as ca
+
+    (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = R
+    t = r00 + r11 + r22
+    d = [1 + t, 1 + r00 - r11 - r22, 1 - r00 + r11 - r22, 1 - r00 - r11 + r22]  # 4 (w², x², y², z²)
+    s = [2 * ca.sqrt(ca.fmax(dk, 0.5)) for dk in d]  # 4 |w|, 4 |x|, 4 |y|, 4 |z| where d_k is largest
+    wx, wy, wz = r21 - r12, r02 - r20, r10 - r01  # 4 w (x, y, z)
+    xy, xz, yz = r01 + r10, r02 + r20, r12 + r21  # 4 (xy, xz, yz)
+    branches = [
+        [s[0] / 4, wx / s[0], wy / s[0], wz / s[0]],
+        [wx / s[1], s[1] / 4, xy / s[1], xz / s[1]],
+        [wy / s[2], xy / s[2], s[2] / 4, yz / s[2]],
+        [wz / s[3], xz / s[3], yz / s[3], s[3] / 4],
+    ]
+    # Branch k where d_k is the first largest: d_k ≥ d_j for every later j (earlier ones lost).
+    quat = ca.vertcat(*branches[3])
+    for k in (2, 1, 0):
+        largest = d[k] >= d[3]
+        for j in range(k + 1, 3):
+            largest = ca.logic_and(d[k] >= d[j], largest)
+        quat = ca.if_else(largest, ca.vertcat(*branches[k]), quat)
+    sign = 1 - 2 * (quat[0] < 0)  # w ≥ 0: the rotation by at most π
+    w = sign * quat[0]
+    v = [sign * quat[i] for i in (1, 2, 3)]
+    norm = ca.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
+    factor = ca.if_else(norm < SMALL_ANGLE, 2.0, 2 * ca.atan2(norm, w) / ca.fmax(norm, SMALL_ANGLE))
+    return [factor * vi for vi in v]
