@@ -7,7 +7,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable
 
-from symbolic.codegen import model_c_source, model_layout, model_numpy_source
+from symbolic.codegen import has_rotation, model_c_source, model_layout, model_numpy_source
 from symbolic.model import derive
 from symbolic.robot import RobotSpec
 
@@ -73,6 +73,6 @@ def derive_all(
     py_entry = cache.publish(
         build.cache_key("numpy-module", spec.content_hash), {build.PY_FILE: py_text.encode()}, {"kind": "numpy-module", **meta}
     )
-    lib_meta = {"kind": "library", "layout": model_layout(spec.n, spec.m)}
+    lib_meta = {"kind": "library", "layout": model_layout(spec.n, spec.m, rotation=has_rotation(spec))}
     lib_entry = cache.publish(build.library_key(c_text), {build.SO_FILE: so_bytes}, lib_meta)
     return Derived(c_entry.file(build.C_FILE), py_entry.file(build.PY_FILE), lib_entry.file(build.SO_FILE))

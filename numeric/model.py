@@ -23,7 +23,7 @@ from typing import Any, Callable
 
 import numpy as np
 
-from symbolic.codegen import MODEL_FUNCTIONS, FunctionSpec, model_layout
+from symbolic.codegen import MODEL_FUNCTIONS, FunctionSpec, has_rotation, model_layout
 from symbolic.errors import GeneratedCodeMismatchError, StateError
 from symbolic.robot import RobotSpec, load_robot
 
@@ -203,20 +203,45 @@ class NumericModel:
         return self._f["g"](self._q(q))[0]
 
     def x(self, q: Any) -> Array:
-        """(m,) tool point in the world plane."""
+        """(m,) the task: the tool point (x, y in the world plane, or x, y, z), or the tool's pose.
+
+        For ``task = "pose"`` (m = 6), x = [p; φ]: p the tool point and φ = log(R) the rotation
+        vector of the tool's orientation R in the world, |φ| ≤ π (at exactly π, φ or −φ). Feed
+        back orientation errors with :func:`numeric.orientation.orientation_error`, not φ_d − φ.
+        """
         return self._f["x"](self._q(q))[0]
 
     def J(self, q: Any) -> Array:
-        """(m, n) task Jacobian J = ∂x/∂q."""
+        """(m, n) task Jacobian: J = ∂x/∂q, or for ``task = "pose"`` the geometric Jacobian.
+
+        For a pose (m = 6), J = [J_p; J_ω] with J_ω's column i the world axis of revolute joint i
+        (0 for prismatic): J q̇ = [ṗ; ω], ω the tool's angular velocity in the world, which is
+        **not** the time derivative of x's φ (φ̇ = J_l(φ)⁻¹ ω, J_l the left Jacobian of SO(3)).
+        """
         return self._f["J"](self._q(q))[0]
 
     def Jdot(self, q: Any, dq: Any) -> Array:
-        """(m, n) time derivative of J along dq."""
+        """(m, n) time derivative of J along dq (for a pose, of the geometric J: J̇ q̇ = [p̈; ω̇] at q̈ = 0)."""
         return self._f["Jdot"](self._q(q), _as_state(dq, self.n, "dq"))[0]
 
     def Hdot(self, q: Any, dq: Any) -> Array:
         """(n, n) time derivative of H along dq."""
         return self._f["Hdot"](self._q(q), _as_state(dq, self.n, "dq"))[0]
+
+    def R(self, q: Any) -> Array:
+        """(3, 3) the tool's orientation in the world, for a robot file of the second form (any task).
+
+        Raises:
+            NotImplementedError: the robot is of the first form (the paper's planar robot file),
+                whose generated code has no R.
+        """
+        fn = self._f.get("R")
+        if fn is None:
+            raise NotImplementedError(
+                f"robot {self.spec.name!r} is a planar robot file of the first form: its generated code has no tool "
+                "rotation R(q); R is generated for robot files with a URDF/MJCF description"
+            )
+        return fn(self._q(q))[0]  # type: ignore[no-any-return]
 
     def terms(self, q: Any, dq: Any) -> tuple[Array, Array, Array, Array, Array, Array]:
         """H, C q̇, g, x, J, J̇ q̇ in one call (what a controller step needs)."""
@@ -231,9 +256,10 @@ class NumericModel:
 
 def _load_c(spec: RobotSpec) -> dict[str, Any]:
     text, where = build.generated_source(spec, "c")
-    expected = model_layout(spec.n, spec.m)
+    rotation = has_rotation(spec)
+    expected = model_layout(spec.n, spec.m, rotation=rotation)
     lib = build.load_library(text, expected, where, f"model-{spec.content_hash[:12]}")
-    functions = {f.name: _c_function(lib, f, spec.n) for f in MODEL_FUNCTIONS(spec.n, spec.m)}
+    functions = {f.name: _c_function(lib, f, spec.n) for f in MODEL_FUNCTIONS(spec.n, spec.m, rotation=rotation)}
     functions["_lib"] = lib  # keeps the library mapped while its functions live
     return functions
 
@@ -246,7 +272,7 @@ def _load_numpy(spec: RobotSpec) -> dict[str, Any]:
             f"{where} is for n = {getattr(module, 'N', None)}, m = {getattr(module, 'M', None)}; "
             f"robot {spec.source} has n = {spec.n}, m = {spec.m}"
         )
-    return {f.name: _PyFunction(module, f, spec.n) for f in MODEL_FUNCTIONS(spec.n, spec.m)}
+    return {f.name: _PyFunction(module, f, spec.n) for f in MODEL_FUNCTIONS(spec.n, spec.m, rotation=has_rotation(spec))}
 
 
 def load_model(robot: "str | Path | RobotSpec", backend: str = "auto") -> NumericModel:

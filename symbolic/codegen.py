@@ -47,6 +47,7 @@ __all__ = [
     "MODEL_FUNCTIONS",
     "banner_lines",
     "c_source",
+    "has_rotation",
     "layout",
     "model_c_source",
     "model_casadi_functions",
@@ -71,8 +72,14 @@ class FunctionSpec:
     outputs: tuple[tuple[str, int, int], ...]
 
 
-def MODEL_FUNCTIONS(n: int, m: int) -> tuple[FunctionSpec, ...]:
-    """The functions of the model contract (DESIGN.md), plus ``terms`` for controllers."""
+def MODEL_FUNCTIONS(n: int, m: int, *, rotation: bool = False) -> tuple[FunctionSpec, ...]:
+    """The functions of the model contract (DESIGN.md), plus ``terms`` for controllers.
+
+    ``rotation``: also ``R`` (q → the tool's 3x3 orientation in the world, row-major), last, as
+    every robot file of the second form has (:func:`has_rotation`); the first form's (the paper's
+    planar robot) functions and layout are unchanged without it.
+    """
+    extra = (FunctionSpec("R", ("q",), (("R", 3, 3),)),) if rotation else ()
     return (
         FunctionSpec("H", ("q",), (("H", n, n),)),
         FunctionSpec("C", ("q", "dq"), (("C", n, n),)),
@@ -86,7 +93,12 @@ def MODEL_FUNCTIONS(n: int, m: int) -> tuple[FunctionSpec, ...]:
             ("q", "dq"),
             (("H", n, n), ("Cdq", n, 1), ("g", n, 1), ("x", m, 1), ("J", m, n), ("Jdotdq", m, 1)),
         ),
-    )
+    ) + extra
+
+
+def has_rotation(spec: Any) -> bool:
+    """True when the generated code of robot ``spec`` has ``R`` (robot files of the second form)."""
+    return getattr(spec, "kind", None) == "spatial"
 
 
 def layout(dims: tuple[int, int], sizes: Sequence[tuple[int, int]]) -> list[int]:
@@ -97,9 +109,10 @@ def layout(dims: tuple[int, int], sizes: Sequence[tuple[int, int]]) -> list[int]
     return out
 
 
-def model_layout(n: int, m: int) -> list[int]:
+def model_layout(n: int, m: int, *, rotation: bool = False) -> list[int]:
     """The ``cc_layout()`` of the model functions (:data:`MODEL_FUNCTIONS`) of an (n, m) robot."""
-    return layout((n, m), [(n * len(f.inputs), sum(r * c for _, r, c in f.outputs)) for f in MODEL_FUNCTIONS(n, m)])
+    functions = MODEL_FUNCTIONS(n, m, rotation=rotation)
+    return layout((n, m), [(n * len(f.inputs), sum(r * c for _, r, c in f.outputs)) for f in functions])
 
 
 def _version(dist: str) -> str:
@@ -273,7 +286,7 @@ def model_casadi_functions(model: SymbolicModel) -> list[tuple[ca.Function, Func
     if model.backend != "casadi":
         raise ValueError("the model's CasADi functions need a model derived with backend='casadi'")
     functions = []
-    for spec in MODEL_FUNCTIONS(model.n, model.m):
+    for spec in MODEL_FUNCTIONS(model.n, model.m, rotation=has_rotation(model.spec)):
         outs = _model_outputs(model, spec.name)
         inputs = [model.q] if spec.inputs == ("q",) else [model.q, model.dq]
         # Transposed and densified: CasADi's column-major output of Mᵀ is M row-major.
@@ -335,7 +348,7 @@ def model_numpy_source(model: SymbolicModel) -> str:
         f"N = {model.n}",
         f"M = {model.m}",
     ]
-    for spec in MODEL_FUNCTIONS(model.n, model.m):
+    for spec in MODEL_FUNCTIONS(model.n, model.m, rotation=has_rotation(model.spec)):
         outs = _model_outputs(model, spec.name)
         exprs = [sp.Matrix(outs[o]) for o, _, _ in spec.outputs]
         flat = [e for M in exprs for e in M]

@@ -29,11 +29,13 @@
 #define casadi_f2 CASADI_PREFIX(f2)
 #define casadi_f3 CASADI_PREFIX(f3)
 #define casadi_f4 CASADI_PREFIX(f4)
+#define casadi_f5 CASADI_PREFIX(f5)
 #define casadi_s0 CASADI_PREFIX(s0)
 #define casadi_s1 CASADI_PREFIX(s1)
 #define casadi_s2 CASADI_PREFIX(s2)
 #define casadi_s3 CASADI_PREFIX(s3)
 #define casadi_s4 CASADI_PREFIX(s4)
+#define casadi_s5 CASADI_PREFIX(s5)
 
 /* Symbol visibility in DLLs */
 #ifndef CASADI_SYMBOL_EXPORT
@@ -64,6 +66,7 @@ static const casadi_int casadi_s1[3] = {9, 9, 1};
 static const casadi_int casadi_s2[3] = {1, 9, 1};
 static const casadi_int casadi_s3[3] = {1, 3, 1};
 static const casadi_int casadi_s4[3] = {9, 3, 1};
+static const casadi_int casadi_s5[3] = {3, 3, 1};
 
 /* model_H:(q[9])->(H[9x9]) */
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
@@ -7445,6 +7448,373 @@ CASADI_SYMBOL_EXPORT int model_terms_work_bytes(casadi_int *sz_arg, casadi_int* 
   return 0;
 }
 
+/* model_R:(q[9])->(R[3x3]) */
+static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
+  casadi_real a24, a25, a26, a27, a28, a29;
+  a00=4.8966386501092529e-12;
+  a01=-2.0682310711021442e-13;
+  a02=-4.8965276278067904e-12;
+  a03=arg[0]? arg[0][2] : 0;
+  a04=cos(a03);
+  a05=(a02*a04);
+  a03=sin(a03);
+  a05=(a05+a03);
+  a06=arg[0]? arg[0][3] : 0;
+  a07=cos(a06);
+  a08=(a05*a07);
+  a09=(a00*a03);
+  a09=(a04+a09);
+  a06=sin(a06);
+  a10=(a09*a06);
+  a08=(a08-a10);
+  a05=(a05*a06);
+  a09=(a09*a07);
+  a05=(a05+a09);
+  a09=(a01*a05);
+  a09=(a08+a09);
+  a10=arg[0]? arg[0][4] : 0;
+  a11=sin(a10);
+  a12=(a09*a11);
+  a13=-2.0682310711021447e-13;
+  a14=(a13*a03);
+  a15=(a02*a05);
+  a14=(a14-a15);
+  a10=cos(a10);
+  a15=(a14*a10);
+  a12=(a12+a15);
+  a15=arg[0]? arg[0][5] : 0;
+  a16=cos(a15);
+  a17=(a12*a16);
+  a18=2.0682310711021444e-13;
+  a19=2.0682310711021442e-13;
+  a08=(a19*a08);
+  a08=(a08+a05);
+  a05=-1.0127380200115620e-24;
+  a20=(a05*a03);
+  a08=(a08-a20);
+  a20=(a18*a08);
+  a14=(a14*a11);
+  a09=(a09*a10);
+  a14=(a14-a09);
+  a20=(a20-a14);
+  a15=sin(a15);
+  a09=(a20*a15);
+  a17=(a17-a09);
+  a09=(a02*a17);
+  a21=-2.0682310711021444e-13;
+  a14=(a21*a14);
+  a14=(a14-a08);
+  a09=(a09-a14);
+  a08=arg[0]? arg[0][6] : 0;
+  a22=cos(a08);
+  a23=(a09*a22);
+  a24=(a01*a17);
+  a20=(a20*a16);
+  a12=(a12*a15);
+  a20=(a20+a12);
+  a24=(a24-a20);
+  a08=sin(a08);
+  a12=(a24*a08);
+  a23=(a23-a12);
+  a12=(a02*a23);
+  a20=(a19*a20);
+  a20=(a20-a17);
+  a14=(a00*a14);
+  a20=(a20+a14);
+  a12=(a12+a20);
+  a14=arg[0]? arg[0][7] : 0;
+  a17=cos(a14);
+  a25=(a12*a17);
+  a26=(a01*a23);
+  a24=(a24*a22);
+  a09=(a09*a08);
+  a24=(a24+a09);
+  a26=(a26-a24);
+  a14=sin(a14);
+  a09=(a26*a14);
+  a25=(a25-a09);
+  a09=(a01*a25);
+  a26=(a26*a17);
+  a12=(a12*a14);
+  a26=(a26+a12);
+  a09=(a09-a26);
+  a12=arg[0]? arg[0][8] : 0;
+  a27=cos(a12);
+  a28=(a09*a27);
+  a29=(a02*a25);
+  a24=(a01*a24);
+  a24=(a24+a23);
+  a20=(a00*a20);
+  a24=(a24+a20);
+  a29=(a29-a24);
+  a12=sin(a12);
+  a20=(a29*a12);
+  a28=(a28+a20);
+  a20=(a00*a28);
+  a26=(a19*a26);
+  a26=(a26-a25);
+  a24=(a00*a24);
+  a26=(a26+a24);
+  a20=(a20-a26);
+  if (res[0]!=0) res[0][0]=a20;
+  a20=(a01*a28);
+  a29=(a29*a27);
+  a09=(a09*a12);
+  a29=(a29-a09);
+  a20=(a20-a29);
+  if (res[0]!=0) res[0][1]=a20;
+  a29=(a19*a29);
+  a29=(a29-a28);
+  a26=(a02*a26);
+  a29=(a29+a26);
+  if (res[0]!=0) res[0][2]=a29;
+  a29=(a00*a04);
+  a29=(a29-a03);
+  a26=(a29*a07);
+  a03=(a02*a03);
+  a03=(a03-a04);
+  a28=(a03*a06);
+  a26=(a26-a28);
+  a28=(a02*a26);
+  a13=(a13*a04);
+  a28=(a28-a13);
+  a13=(a28*a10);
+  a20=(a01*a26);
+  a03=(a03*a07);
+  a29=(a29*a06);
+  a03=(a03+a29);
+  a20=(a20-a03);
+  a29=(a20*a11);
+  a13=(a13-a29);
+  a29=(a13*a16);
+  a03=(a19*a03);
+  a03=(a03-a26);
+  a05=(a05*a04);
+  a03=(a03+a05);
+  a05=(a18*a03);
+  a20=(a20*a10);
+  a28=(a28*a11);
+  a20=(a20+a28);
+  a05=(a05-a20);
+  a28=(a05*a15);
+  a29=(a29-a28);
+  a28=(a02*a29);
+  a20=(a21*a20);
+  a20=(a20-a03);
+  a28=(a28-a20);
+  a03=(a28*a22);
+  a04=(a01*a29);
+  a05=(a05*a16);
+  a13=(a13*a15);
+  a05=(a05+a13);
+  a04=(a04-a05);
+  a13=(a04*a08);
+  a03=(a03-a13);
+  a13=(a02*a03);
+  a05=(a19*a05);
+  a05=(a05-a29);
+  a20=(a00*a20);
+  a05=(a05+a20);
+  a13=(a13+a05);
+  a20=(a13*a17);
+  a29=(a01*a03);
+  a04=(a04*a22);
+  a28=(a28*a08);
+  a04=(a04+a28);
+  a29=(a29-a04);
+  a28=(a29*a14);
+  a20=(a20-a28);
+  a28=(a01*a20);
+  a29=(a29*a17);
+  a13=(a13*a14);
+  a29=(a29+a13);
+  a28=(a28-a29);
+  a13=(a28*a27);
+  a26=(a02*a20);
+  a04=(a01*a04);
+  a04=(a04+a03);
+  a05=(a00*a05);
+  a04=(a04+a05);
+  a26=(a26-a04);
+  a05=(a26*a12);
+  a13=(a13+a05);
+  a05=(a00*a13);
+  a29=(a19*a29);
+  a29=(a29-a20);
+  a04=(a00*a04);
+  a29=(a29+a04);
+  a05=(a05-a29);
+  if (res[0]!=0) res[0][3]=a05;
+  a05=(a01*a13);
+  a26=(a26*a27);
+  a28=(a28*a12);
+  a26=(a26-a28);
+  a05=(a05-a26);
+  if (res[0]!=0) res[0][4]=a05;
+  a26=(a19*a26);
+  a26=(a26-a13);
+  a29=(a02*a29);
+  a26=(a26+a29);
+  if (res[0]!=0) res[0][5]=a26;
+  a26=(a18*a07);
+  a29=-4.2775797634723234e-26;
+  a29=(a29*a06);
+  a26=(a26+a29);
+  a29=(a26*a11);
+  a13=1.;
+  a05=-1.0127150580340080e-24;
+  a05=(a05*a06);
+  a13=(a13-a05);
+  a05=(a13*a10);
+  a29=(a29+a05);
+  a05=(a29*a16);
+  a28=4.2775797634723234e-26;
+  a28=(a28*a07);
+  a06=(a18*a06);
+  a28=(a28+a06);
+  a06=-4.8966386501092529e-12;
+  a28=(a28+a06);
+  a18=(a18*a28);
+  a13=(a13*a11);
+  a26=(a26*a10);
+  a13=(a13-a26);
+  a18=(a18-a13);
+  a26=(a18*a15);
+  a05=(a05-a26);
+  a26=(a02*a05);
+  a21=(a21*a13);
+  a21=(a21-a28);
+  a26=(a26-a21);
+  a28=(a26*a22);
+  a13=(a01*a05);
+  a18=(a18*a16);
+  a29=(a29*a15);
+  a18=(a18+a29);
+  a13=(a13-a18);
+  a29=(a13*a08);
+  a28=(a28-a29);
+  a29=(a02*a28);
+  a18=(a19*a18);
+  a18=(a18-a05);
+  a21=(a00*a21);
+  a18=(a18+a21);
+  a29=(a29+a18);
+  a21=(a29*a17);
+  a05=(a01*a28);
+  a13=(a13*a22);
+  a26=(a26*a08);
+  a13=(a13+a26);
+  a05=(a05-a13);
+  a26=(a05*a14);
+  a21=(a21-a26);
+  a26=(a01*a21);
+  a05=(a05*a17);
+  a29=(a29*a14);
+  a05=(a05+a29);
+  a26=(a26-a05);
+  a29=(a26*a27);
+  a14=(a02*a21);
+  a13=(a01*a13);
+  a13=(a13+a28);
+  a18=(a00*a18);
+  a13=(a13+a18);
+  a14=(a14-a13);
+  a18=(a14*a12);
+  a29=(a29+a18);
+  a18=(a00*a29);
+  a05=(a19*a05);
+  a05=(a05-a21);
+  a00=(a00*a13);
+  a05=(a05+a00);
+  a18=(a18-a05);
+  if (res[0]!=0) res[0][6]=a18;
+  a01=(a01*a29);
+  a14=(a14*a27);
+  a26=(a26*a12);
+  a14=(a14-a26);
+  a01=(a01-a14);
+  if (res[0]!=0) res[0][7]=a01;
+  a19=(a19*a14);
+  a19=(a19-a29);
+  a02=(a02*a05);
+  a19=(a19+a02);
+  if (res[0]!=0) res[0][8]=a19;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int model_R(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f5(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int model_R_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void model_R_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void model_R_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void model_R_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int model_R_n_in(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_int model_R_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real model_R_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* model_R_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "q";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* model_R_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "R";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* model_R_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* model_R_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s5;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int model_R_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 1;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int model_R_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 1*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
 
 
 /* Entry points: inputs end to end in `in`, outputs end to end (row-major) in `out`. */
@@ -7503,8 +7873,19 @@ CASADI_SYMBOL_EXPORT int cc_terms(const double *in, double *out) {
   return 0;
 }
 
+CASADI_SYMBOL_EXPORT int cc_R(const double *in, double *out) {
+  const casadi_real *arg[1] = {in + 0};
+  casadi_real *res[1] = {out + 0};
+  casadi_int iw[1];
+  casadi_real w[30];
+  for (int i = 0; i < 9; ++i) if (!isfinite(in[i])) return i + 1;
+  if (model_R(arg, res, iw, w, 0)) return -1;
+  for (int j = 0; j < 9; ++j) if (!isfinite(out[j])) return -2 - j;
+  return 0;
+}
+
 /* The layout the loader checks before any call: magic, n, m, count, then (in, out) sizes. */
-static const long long cc_layout_values[20] = {1128464386, 9, 3, 8, 9, 81, 18, 81, 9, 9, 9, 3, 9, 27, 18, 27, 18, 81, 18, 132};
+static const long long cc_layout_values[22] = {1128464386, 9, 3, 9, 9, 81, 18, 81, 9, 9, 9, 3, 9, 27, 18, 27, 18, 81, 18, 132, 9, 9};
 CASADI_SYMBOL_EXPORT const long long *cc_layout(void) { return cc_layout_values; }
 #endif
 #undef casadi_f0
@@ -7512,6 +7893,7 @@ CASADI_SYMBOL_EXPORT const long long *cc_layout(void) { return cc_layout_values;
 #undef casadi_f2
 #undef casadi_f3
 #undef casadi_f4
+#undef casadi_f5
 #undef casadi_int
 #undef casadi_real
 #undef casadi_s0
@@ -7519,6 +7901,7 @@ CASADI_SYMBOL_EXPORT const long long *cc_layout(void) { return cc_layout_values;
 #undef casadi_s2
 #undef casadi_s3
 #undef casadi_s4
+#undef casadi_s5
 #if !defined(CC_PART) || CC_PART == 2
 /* How to prefix internal symbols */
 #ifdef CASADI_CODEGEN_PREFIX

@@ -29,11 +29,13 @@
 #define casadi_f2 CASADI_PREFIX(f2)
 #define casadi_f3 CASADI_PREFIX(f3)
 #define casadi_f4 CASADI_PREFIX(f4)
+#define casadi_f5 CASADI_PREFIX(f5)
 #define casadi_s0 CASADI_PREFIX(s0)
 #define casadi_s1 CASADI_PREFIX(s1)
 #define casadi_s2 CASADI_PREFIX(s2)
 #define casadi_s3 CASADI_PREFIX(s3)
 #define casadi_s4 CASADI_PREFIX(s4)
+#define casadi_s5 CASADI_PREFIX(s5)
 
 /* Symbol visibility in DLLs */
 #ifndef CASADI_SYMBOL_EXPORT
@@ -64,6 +66,7 @@ static const casadi_int casadi_s1[3] = {9, 9, 1};
 static const casadi_int casadi_s2[3] = {1, 9, 1};
 static const casadi_int casadi_s3[3] = {1, 3, 1};
 static const casadi_int casadi_s4[3] = {9, 3, 1};
+static const casadi_int casadi_s5[3] = {3, 3, 1};
 
 /* model_H:(q[9])->(H[9x9]) */
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
@@ -4459,6 +4462,208 @@ CASADI_SYMBOL_EXPORT int model_terms_work_bytes(casadi_int *sz_arg, casadi_int* 
   return 0;
 }
 
+/* model_R:(q[9])->(R[3x3]) */
+static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12, a13, a14, a15, a16, a17, a18;
+  a00=arg[0]? arg[0][2] : 0;
+  a01=cos(a00);
+  a02=arg[0]? arg[0][3] : 0;
+  a03=cos(a02);
+  a04=(a01*a03);
+  a00=sin(a00);
+  a02=sin(a02);
+  a05=(a00*a02);
+  a04=(a04-a05);
+  a05=arg[0]? arg[0][4] : 0;
+  a06=sin(a05);
+  a07=(a04*a06);
+  a08=arg[0]? arg[0][5] : 0;
+  a09=cos(a08);
+  a10=(a07*a09);
+  a05=cos(a05);
+  a11=(a04*a05);
+  a08=sin(a08);
+  a12=(a11*a08);
+  a10=(a10+a12);
+  a12=arg[0]? arg[0][6] : 0;
+  a13=sin(a12);
+  a14=(a10*a13);
+  a11=(a11*a09);
+  a07=(a07*a08);
+  a11=(a11-a07);
+  a12=cos(a12);
+  a07=(a11*a12);
+  a14=(a14-a07);
+  a07=arg[0]? arg[0][7] : 0;
+  a15=cos(a07);
+  a16=(a14*a15);
+  a01=(a01*a02);
+  a00=(a00*a03);
+  a03=(a01+a00);
+  a07=sin(a07);
+  a02=(a03*a07);
+  a16=(a16-a02);
+  a02=arg[0]? arg[0][8] : 0;
+  a17=cos(a02);
+  a18=(a16*a17);
+  a11=(a11*a13);
+  a10=(a10*a12);
+  a11=(a11+a10);
+  a02=sin(a02);
+  a10=(a11*a02);
+  a18=(a18+a10);
+  if (res[0]!=0) res[0][0]=a18;
+  a18=-1.3322676295501878e-15;
+  a14=(a14*a07);
+  a03=(a03*a15);
+  a14=(a14+a03);
+  a03=(a18*a14);
+  a16=(a16*a02);
+  a11=(a11*a17);
+  a16=(a16-a11);
+  a03=(a03+a16);
+  a03=(-a03);
+  if (res[0]!=0) res[0][1]=a03;
+  a16=(a18*a16);
+  a16=(a16-a14);
+  if (res[0]!=0) res[0][2]=a16;
+  a00=(a00+a01);
+  a01=(a00*a06);
+  a16=(a01*a09);
+  a00=(a00*a05);
+  a14=(a00*a08);
+  a16=(a16+a14);
+  a14=(a16*a13);
+  a00=(a00*a09);
+  a01=(a01*a08);
+  a00=(a00-a01);
+  a01=(a00*a12);
+  a14=(a14-a01);
+  a01=(a14*a15);
+  a03=(a04*a07);
+  a01=(a01+a03);
+  a03=(a01*a17);
+  a00=(a00*a13);
+  a16=(a16*a12);
+  a00=(a00+a16);
+  a16=(a00*a02);
+  a03=(a03+a16);
+  if (res[0]!=0) res[0][3]=a03;
+  a04=(a04*a15);
+  a14=(a14*a07);
+  a04=(a04-a14);
+  a14=(a18*a04);
+  a01=(a01*a02);
+  a00=(a00*a17);
+  a01=(a01-a00);
+  a14=(a14-a01);
+  if (res[0]!=0) res[0][4]=a14;
+  a01=(a18*a01);
+  a04=(a04+a01);
+  if (res[0]!=0) res[0][5]=a04;
+  a04=(a05*a08);
+  a01=(a06*a09);
+  a04=(a04+a01);
+  a01=(a04*a12);
+  a06=(a06*a08);
+  a05=(a05*a09);
+  a06=(a06-a05);
+  a05=(a06*a13);
+  a01=(a01-a05);
+  a15=(a01*a15);
+  a05=(a15*a17);
+  a04=(a04*a13);
+  a06=(a06*a12);
+  a04=(a04+a06);
+  a06=(a04*a02);
+  a05=(a05-a06);
+  if (res[0]!=0) res[0][6]=a05;
+  a01=(a01*a07);
+  a07=(a18*a01);
+  a15=(a15*a02);
+  a04=(a04*a17);
+  a15=(a15+a04);
+  a07=(a07+a15);
+  a07=(-a07);
+  if (res[0]!=0) res[0][7]=a07;
+  a18=(a18*a15);
+  a18=(a18-a01);
+  if (res[0]!=0) res[0][8]=a18;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int model_R(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f5(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int model_R_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void model_R_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void model_R_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void model_R_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int model_R_n_in(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_int model_R_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real model_R_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* model_R_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "q";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* model_R_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "R";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* model_R_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* model_R_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s5;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int model_R_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 1;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int model_R_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 1*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
 
 
 /* Entry points: inputs end to end in `in`, outputs end to end (row-major) in `out`. */
@@ -4517,8 +4722,19 @@ CASADI_SYMBOL_EXPORT int cc_terms(const double *in, double *out) {
   return 0;
 }
 
+CASADI_SYMBOL_EXPORT int cc_R(const double *in, double *out) {
+  const casadi_real *arg[1] = {in + 0};
+  casadi_real *res[1] = {out + 0};
+  casadi_int iw[1];
+  casadi_real w[19];
+  for (int i = 0; i < 9; ++i) if (!isfinite(in[i])) return i + 1;
+  if (model_R(arg, res, iw, w, 0)) return -1;
+  for (int j = 0; j < 9; ++j) if (!isfinite(out[j])) return -2 - j;
+  return 0;
+}
+
 /* The layout the loader checks before any call: magic, n, m, count, then (in, out) sizes. */
-static const long long cc_layout_values[20] = {1128464386, 9, 3, 8, 9, 81, 18, 81, 9, 9, 9, 3, 9, 27, 18, 27, 18, 81, 18, 132};
+static const long long cc_layout_values[22] = {1128464386, 9, 3, 9, 9, 81, 18, 81, 9, 9, 9, 3, 9, 27, 18, 27, 18, 81, 18, 132, 9, 9};
 CASADI_SYMBOL_EXPORT const long long *cc_layout(void) { return cc_layout_values; }
 #endif
 #undef casadi_f0
@@ -4526,6 +4742,7 @@ CASADI_SYMBOL_EXPORT const long long *cc_layout(void) { return cc_layout_values;
 #undef casadi_f2
 #undef casadi_f3
 #undef casadi_f4
+#undef casadi_f5
 #undef casadi_int
 #undef casadi_real
 #undef casadi_s0
@@ -4533,6 +4750,7 @@ CASADI_SYMBOL_EXPORT const long long *cc_layout(void) { return cc_layout_values;
 #undef casadi_s2
 #undef casadi_s3
 #undef casadi_s4
+#undef casadi_s5
 #if !defined(CC_PART) || CC_PART == 2
 /* How to prefix internal symbols */
 #ifdef CASADI_CODEGEN_PREFIX
