@@ -23,6 +23,11 @@ Conventions met on the way:
   ``<worldbody>`` and skips bodies inside ``<frame>``: such files are refused.
 * J̇ q̇ is the tool point's classical acceleration at q̈ = 0 (Pinocchio's spatial acceleration
   would miss ω × v), the time derivative of the point Jacobian J = ∂x/∂q.
+* Task "pose" (m = 6): x = [p; φ] with φ = log(R) the tool's rotation vector (Pinocchio's
+  ``log3``; MuJoCo's ``mju_mat2Quat`` then ``mju_quat2Vel`` over a unit time), J the geometric
+  Jacobian [J_p; J_ω] (Pinocchio's frame Jacobian in LOCAL_WORLD_ALIGNED, MuJoCo's
+  ``mj_jacSite`` rotational rows) and J̇ q̇ = [the point's classical acceleration; the angular
+  acceleration] at q̈ = 0 (Pinocchio's frame acceleration, MuJoCo's ``mj_jacDot`` rows).
 
 Both libraries are imported inside the classes: importing this module costs NumPy only.
 """
@@ -44,7 +49,10 @@ BASE_JOINTS = ("base_x", "base_y", "base_yaw")
 
 
 class SpatialTerms(NamedTuple):
-    """The model at one state: H (n, n), C q̇ (n,), g (n,), x (m,), J (m, n), J̇ q̇ (m,)."""
+    """The model at one state: H (n, n), C q̇ (n,), g (n,), x (m,), J (m, n), J̇ q̇ (m,).
+
+    For m = 6, x = [p; φ], J = [J_p; J_ω] and J̇ q̇ = [p̈; ω̇] at q̈ = 0 (the module docstring).
+    """
 
     H: Array
     Cdq: Array
@@ -227,12 +235,16 @@ class PinocchioSpatialOracle:
         H = (np.triu(M) + np.triu(M, 1).T)[np.ix_(iv, iv)]
         g = np.array(pin.computeGeneralizedGravity(model, data, qp))
         nle = np.array(pin.nonLinearEffects(model, data, qp, v))
-        J = np.array(pin.computeFrameJacobian(model, data, qp, self.tool, pin.LOCAL_WORLD_ALIGNED))[:3][:m, iv]
+        J6 = np.array(pin.computeFrameJacobian(model, data, qp, self.tool, pin.LOCAL_WORLD_ALIGNED))[:, iv]
         pin.forwardKinematics(model, data, qp, v, np.zeros(model.nv))
         pin.updateFramePlacements(model, data)
-        x = np.array(data.oMf[self.tool].translation)[:m]
+        placement = data.oMf[self.tool]
         acc = pin.getFrameClassicalAcceleration(model, data, self.tool, pin.LOCAL_WORLD_ALIGNED)
-        return SpatialTerms(H, (nle - g)[iv], g[iv], x, J, np.array(acc.linear)[:m])
+        if m == 6:  # linear rows first, as Pinocchio orders a Motion
+            x = np.concatenate([placement.translation, pin.log3(placement.rotation)])
+            return SpatialTerms(H, (nle - g)[iv], g[iv], x, J6, np.concatenate([acc.linear, acc.angular]))
+        x = np.array(placement.translation)[:m]
+        return SpatialTerms(H, (nle - g)[iv], g[iv], x, J6[:m], np.array(acc.linear)[:m])
 
     def tool_rotation(self, q: ArrayLike) -> Array:
         """The tool frame's orientation in the world (3x3)."""
@@ -273,14 +285,20 @@ class MujocoSpatialOracle:
         self._forward(q, dq)
         M = np.zeros((model.nv, model.nv))
         mj.mj_fullM(model, data, M)
-        jacp, jdot = np.zeros((3, model.nv)), np.zeros((3, model.nv))
-        mj.mj_jacSite(model, data, jacp, None, self.site)
+        jacp, jacr = np.zeros((3, model.nv)), np.zeros((3, model.nv))
+        jdotp, jdotr = np.zeros((3, model.nv)), np.zeros((3, model.nv))
+        mj.mj_jacSite(model, data, jacp, jacr, self.site)
         body = int(model.site_bodyid[self.site])
-        mj.mj_jacDot(model, data, jdot, None, data.site_xpos[self.site], body)
-        return SpatialTerms(
-            M[np.ix_(d, d)], data.qfrc_bias[d] - g, g, data.site_xpos[self.site][:m].copy(),
-            jacp[:m][:, d], (jdot @ data.qvel)[:m],
-        )
+        mj.mj_jacDot(model, data, jdotp, jdotr, data.site_xpos[self.site], body)
+        H, Cdq = M[np.ix_(d, d)], data.qfrc_bias[d] - g
+        if m == 6:
+            quat, phi = np.zeros(4), np.zeros(3)
+            mj.mju_mat2Quat(quat, data.site_xmat[self.site])
+            mj.mju_quat2Vel(phi, quat, 1.0)  # the rotation over unit time: log of the quaternion, |φ| ≤ π
+            x = np.concatenate([data.site_xpos[self.site], phi])
+            J = np.vstack([jacp, jacr])[:, d]
+            return SpatialTerms(H, Cdq, g, x, J, np.concatenate([jdotp @ data.qvel, jdotr @ data.qvel]))
+        return SpatialTerms(H, Cdq, g, data.site_xpos[self.site][:m].copy(), jacp[:m][:, d], (jdotp @ data.qvel)[:m])
 
     def tool_rotation(self, q: ArrayLike) -> Array:
         """The tool frame's orientation in the world (3x3)."""
