@@ -71,6 +71,7 @@ _GENERATOR_MODULES = (
     "lagrangian",
     "model",
     "codegen",
+    "casadi_python",
     "robot",
     "spatial/spec",
     "spatial/reduce",
