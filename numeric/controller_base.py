@@ -128,6 +128,9 @@ def _generated(model: NumericModel, weight: Weight, gains: Gains, period: float,
     why = None
     if weight.name not in GENERATED_WEIGHTS:
         why = f"the {weight.name} weight has no generated law (generated: {', '.join(GENERATED_WEIGHTS)})"
+    elif model.m != 2:
+        # Its κ(J W⁻¹ Jᵀ) is the closed form of a 2 × 2 matrix (numeric.controller_codegen).
+        why = f"the generated law is written for m = 2 tasks; this robot's task has m = {model.m}"
     elif damping is not None:
         why = "the generated law has no damped inverse"
     elif build.find_compiler() is None:
