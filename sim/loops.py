@@ -60,10 +60,11 @@ class Recorder:
 
     KEYS = ("t", "q", "dq", "x", "r", "e", "force", "cmd", "actuation", "dphi")
 
-    def __init__(self, steps: int, every: int, n: int) -> None:
+    def __init__(self, steps: int, every: int, n: int, m: int = 2, nv: int = 3) -> None:
         self.every, self.i = every, 0
         size = steps // every + 2
-        shapes = {"t": (), "q": (n,), "dq": (n,), "x": (2,), "r": (2,), "e": (2,), "force": (), "cmd": (3,), "actuation": (n,), "dphi": (n,)}
+        shapes = {"t": (), "q": (n,), "dq": (n,), "x": (m,), "r": (m,), "e": (m,), "force": (), "cmd": (nv,), "actuation": (n,),
+                  "dphi": (n,)}
         self.data = {key: np.full((size,) + shapes[key], np.nan) for key in self.KEYS}
 
     def record(self, t: float, q: Array, dq: Array, x: Array, r: Array, e: Array, force: float, cmd: Array,
@@ -142,7 +143,7 @@ def generic_loop(plant: Plant, ctrl: Any, R: Array, dR: Array, ddR: Array, steps
             ref = Reference(R[k], dR[k], ddR[k], dphi, None)
             cmd = step_ctrl(q, dq, ref)
             e = cmd.e
-            en = hypot(e[0], e[1])
+            en = hypot(*e)  # ‖e‖ over the task's m entries (x, y on a planar task)
             out.sum_e += en
             if en > out.max_e:
                 out.max_e = en

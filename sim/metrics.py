@@ -17,7 +17,8 @@ from numpy.typing import NDArray
 from numeric.projectors import projection
 from numeric.weights import SelectionWeight, Weight
 
-__all__ = ["LOST_TRACK_M", "Metrics", "aiae", "lost_track_at", "lyapunov_series", "max_displacement", "path_length"]
+__all__ = ["LOST_TRACK_M", "Metrics", "aiae", "error_norm", "lost_track_at", "lyapunov_series", "max_displacement",
+           "path_length"]
 
 Array = NDArray[np.float64]
 
@@ -72,17 +73,25 @@ class Metrics:
 def aiae(t: Array, e: Array) -> float:
     """Eq. 20 (AIAE) from samples: (1/t_f) ∫₀^{t_f} ‖e‖ dt by the rectangle rule on the samples' steps.
 
-    .. math:: AIAE = \\frac{1}{t_f}\\int_0^{t_f}\\sqrt{e_x^2 + e_y^2}\\,dt
+    .. math:: AIAE = \\frac{1}{t_f}\\int_0^{t_f}\\|e\\|\\,dt
 
     Each sample's ‖e‖ holds until the next sample, as a controller's error holds over its
     period; the last sample closes the interval. With every control step sampled this is
     exactly the runner's running sum.
     """
     t = np.asarray(t, dtype=float)
-    en = np.hypot(*np.asarray(e, dtype=float).T)
+    en = error_norm(e)
     if t.size < 2 or t[-1] <= t[0]:
         return math.nan
     return float(np.sum(en[:-1] * np.diff(t)) / (t[-1] - t[0]))
+
+
+def error_norm(e: Array) -> Array:
+    """‖e‖ of each row of a (K, m) error series: x, y of a planar task, x, y, z of a spatial position task."""
+    e = np.asarray(e, dtype=float)
+    # np.hypot for two columns (the planar figures, bit for bit as they always were); its third
+    # argument would be its output, so three columns take the norm.
+    return np.hypot(*e.T) if e.shape[-1] == 2 else np.linalg.norm(e, axis=-1)  # type: ignore[no-any-return]
 
 
 def path_length(xy: Array) -> float:
@@ -102,7 +111,7 @@ def max_displacement(samples: Array) -> float:
 
 def lost_track_at(t: Array, e: Array, threshold: float = LOST_TRACK_M) -> float | None:
     """First sampled time with ‖e‖ > threshold, or None."""
-    en = np.hypot(*np.asarray(e, dtype=float).T) if len(e) else np.zeros(0)
+    en = error_norm(e) if len(e) else np.zeros(0)
     over = np.flatnonzero(en > threshold)
     return float(t[over[0]]) if over.size else None
 

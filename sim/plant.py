@@ -335,14 +335,15 @@ class Plant:
         step1, step2 = self._step1, self._step2
         plant = self
         velocity = self._path is not None
+        nv, nv2 = self.nv, 2 * self.nv
 
         def step(platform_command: Array, arm_command: Array) -> None:
-            ctrl[0:3] = platform_command
+            ctrl[0:nv] = platform_command
             if velocity:
-                ctrl[3:6] = platform_command
-                ctrl[6:] = arm_command
+                ctrl[nv:nv2] = platform_command
+                ctrl[nv2:] = arm_command
             else:
-                ctrl[3:] = arm_command
+                ctrl[nv:] = arm_command
             step2(model, data)
             step1(model, data)
             t = data.time

@@ -33,7 +33,7 @@ def smoothstep(u: Array) -> tuple[Array, Array, Array]:
 
 
 def reference_trajectory(scenario: Scenario, tool0: Array, t: Array) -> tuple[Array, Array, Array]:
-    """r, ṙ, r̈ (each (len(t), 2)) of the scenario's reference for an initial tool point.
+    """r, ṙ, r̈ (each (len(t), m)) of the scenario's reference for an initial tool point (m = 2 or 3).
 
     A circle's phase θ(t) has θ̇ = ω s(t / T_r) (ω = 2π/period, s the quintic smoothstep, T_r
     the ramp), so θ = ω T_r (2.5u⁴ − 3u⁵ + u⁶) during the ramp (u = t/T_r) and ω (t − T_r/2)
@@ -47,9 +47,17 @@ def reference_trajectory(scenario: Scenario, tool0: Array, t: Array) -> tuple[Ar
 
     with the centre c one radius ahead (+x) of the tool, so the circle starts at the tool.
     A hold moves from the tool by ``offset`` along the smoothstep over its ramp.
+
+    A spatial tool point (x, y, z) gets the same reference in the horizontal plane at its start
+    height: the circle lies in that plane, a hold's offset is horizontal, z stays put.
     """
     tool0 = np.asarray(tool0, dtype=float)
     t = np.asarray(t, dtype=float)
+    if tool0.shape == (3,):
+        flat = reference_trajectory(scenario, tool0[:2], t)
+        height = (np.full(len(t), tool0[2]), np.zeros(len(t)), np.zeros(len(t)))
+        r, dr, ddr = (np.column_stack([a, z]) for a, z in zip(flat, height))
+        return r, dr, ddr
     ref = scenario.reference
     if isinstance(ref, Circle):
         omega = 2 * math.pi / ref.period

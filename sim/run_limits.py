@@ -213,9 +213,18 @@ def check_run(scenario: Scenario, spec: RobotSpec, run: Mapping[str, Any], label
             q = np.full(0, np.nan)
         if q.shape != (spec.n,) or not np.isfinite(q).all():
             raise ScenarioError(f"option {name['q0']} must be {spec.n} finite numbers (robot {spec.name!r}), got {q0!r}")
-    points = ("platform", "tool") + tuple(f"seg{i}" for i in range(1, spec.nt + 1))
+    points: tuple[str, ...] = ("platform", "tool") + tuple(f"seg{i}" for i in range(1, spec.nt + 1))
+    spatial = getattr(spec, "kind", None) == "spatial"
+    if spatial and scenario.forces:
+        from .spatial_robot import force_points
+
+        points = tuple(force_points(spec))  # type: ignore[arg-type]
     for force in scenario.forces:
         if force.point not in points:
+            if spatial:
+                raise ScenarioError(f"option {name['force_point']}: {force.point[:40]!r} is not on robot {spec.name!r}; "
+                                    f"valid: platform, tool, seg1 ... seg{spec.nt} or a body of its description "
+                                    f"({', '.join(points[2 + spec.nt:][:20])})")
             shown = force.point if len(force.point) <= 40 else force.point[:40] + "…"
             raise ScenarioError(f"option {name['force_point']}: {shown!r} is not on robot {spec.name!r} "
                                 f"({spec.nt} arm links); valid: {', '.join(points)}")

@@ -45,7 +45,11 @@ from .plant import Plant
 from .reference import reference_trajectory
 from .run_limits import check_run, record_every
 from .servo import VelocityServo
-from .scenarios import Scenario, apply_options, check_controller, get_scenario, initial_configuration
+from .scenarios import (Scenario, apply_options, check_controller, check_robot, get_scenario, initial_configuration,
+                        spatial_scenario)
+from .spatial_plant import SpatialPlant
+from .spatial_robot import initial_configuration as spatial_initial_configuration
+from .spatial_robot import is_spatial, kinematics, normal_direction
 
 __all__ = ["RUN_MAX_CONDITION", "RUN_OPTIONS", "SimResult", "arm_servo_for", "build_plant", "run_scenario"]
 
@@ -82,8 +86,8 @@ class SimResult:
         scenario_record: the scenario as run (options applied).
         options: the options passed to :func:`run_scenario`.
         metrics: :class:`sim.metrics.Metrics`.
-        t: (K,) recorded times (s); q, dq: (K, n); x, r, e: (K, 2) tool, reference, error;
-        force: (K,) wall + contact force magnitude (N); platform_command: (K, 3) q̇_vc as sent
+        t: (K,) recorded times (s); q, dq: (K, n); x, r, e: (K, m) tool, reference, error;
+        force: (K,) wall + contact force magnitude (N); platform_command: (K, nv) q̇_vc as sent
         (zeros for torque control); actuation: (K, n) the generalized actuator forces MuJoCo
         applied over the period before each sample (servo forces included); dphi: (K, n) the
         null-space velocity asked for; v: (K,) the null-space Lyapunov function ½ ė_nᵀ W ė_n.
@@ -92,6 +96,8 @@ class SimResult:
         MuJoCo wrote it (caught, not printed).
         wall_s: wall-clock time of the loop; realtime_factor: simulated seconds per wall second.
         circle_centre: the reference circle's centre (None for point references).
+        platform_pose: (K, 3) the platform's x, y and (unwrapped) heading at each sample: q's first
+            three entries on a planar robot, the platform body's pose on a spatial one (None: q's).
         walls, obstacles, forces: the world the run had, placed (for plots and reports).
         plausibility: remarks on what is physically implausible in the scenario as written.
     """
@@ -126,6 +132,7 @@ class SimResult:
     forces: tuple[ExternalForce, ...] = ()
     warning_messages: list[str] = field(default_factory=list)
     max_condition: float = RUN_MAX_CONDITION
+    platform_pose: Array | None = None
 
     def to_json(self) -> dict[str, Any]:
         """The ``simulate --json`` object: the contract fields first, then the extra ones."""
@@ -191,6 +198,8 @@ def _force_direction(spec: RobotSpec, q0: Array, point: str, direction: float | 
     if direction != "normal":
         a = math.radians(float(direction))
         return np.array([math.cos(a), math.sin(a)])
+    if is_spatial(spec):
+        return normal_direction(spec, q0, point)  # type: ignore[arg-type]
     if point == "platform":
         phi = float(q0[2])
     elif point == "tool":
@@ -207,24 +216,29 @@ def _force_direction(spec: RobotSpec, q0: Array, point: str, direction: float | 
 
 
 def build_plant(scenario: Scenario, spec: RobotSpec, platform: str, q0: Array, tool0: Array, arm: str = "torque") -> tuple[Plant, Array | None]:
-    """The scenario's plant for a robot started at q0 (tool at tool0), and the circle's centre."""
+    """The scenario's plant for a robot started at q0 (tool at tool0), and the circle's centre.
+
+    Walls, obstacles and forces are placed in the horizontal plane (x, y) of the world; a spatial
+    robot's tool0 and centre have a height too, which they ignore.
+    """
     centre = scenario.circle_centre(tool0)
     walls = []
     for w in scenario.walls:
-        at = _anchor("a wall", w.anchor, tool0, centre) + np.asarray(w.offset)
+        at = _anchor("a wall", w.anchor, tool0, centre)[:2] + np.asarray(w.offset)
         walls.append(Wall((float(at[0]), float(at[1])), w.normal, w.stiffness, w.damping))
     obstacles = []
     for o in scenario.obstacles:
-        at = _anchor(f"obstacle {o.name!r}", o.anchor, tool0, centre) + np.asarray(o.offset)
+        at = _anchor(f"obstacle {o.name!r}", o.anchor, tool0, centre)[:2] + np.asarray(o.offset)
         obstacles.append(Obstacle(o.name, (float(at[0]), float(at[1])), o.radius, o.z_range, o.collides_with_arm))
     forces = []
     for f in scenario.forces:
         d = f.magnitude * _force_direction(spec, q0, f.point, f.direction)
         forces.append(ExternalForce(f.point, (float(d[0]), float(d[1])), f.start_s, f.stop_s))
     arm_servo = scenario.arm_servo if scenario.arm_servo is not None else DEFAULT_ARM_SERVO
-    plant = Plant(spec, control_rate_hz=scenario.rate_hz, substeps=scenario.substeps, platform=platform, arm=arm,
-                  servo=scenario.servo, arm_servo=arm_servo, walls=walls, obstacles=obstacles, forces=forces,
-                  sonar=scenario.sonar, q0=q0)
+    plant_class = SpatialPlant if is_spatial(spec) else Plant
+    plant = plant_class(spec, control_rate_hz=scenario.rate_hz, substeps=scenario.substeps, platform=platform, arm=arm,  # type: ignore[arg-type]
+                        servo=scenario.servo, arm_servo=arm_servo, walls=walls, obstacles=obstacles, forces=forces,
+                        sonar=scenario.sonar, q0=q0)
     return plant, centre
 
 
@@ -277,7 +291,7 @@ def _max_condition(run: dict[str, Any]) -> float:
 
 
 # ----------------------------------------------------------------------------- running
-def _use_generated(controller: str, scenario: Scenario, run: dict[str, Any]) -> bool:
+def _use_generated(controller: str, scenario: Scenario, run: dict[str, Any], m: int = 2) -> bool:
     from numeric import build
     from numeric.controller_codegen import GENERATED_WEIGHTS
 
@@ -285,11 +299,12 @@ def _use_generated(controller: str, scenario: Scenario, run: dict[str, Any]) -> 
     if backend not in ("auto", "generated", "numpy"):
         raise ScenarioError(f"backend {backend!r} is not one of auto, generated, numpy")
     possible = (controller in ("combined", "torque") and scenario.weight in GENERATED_WEIGHTS
-                and run.get("damping") is None and build.find_compiler() is not None)
+                and run.get("damping") is None and m == 2 and build.find_compiler() is not None)
     if backend == "generated" and not possible:
         raise ScenarioError(
             f"backend 'generated' needs the combined or torque controller, a weight in {GENERATED_WEIGHTS}, "
-            f"no damping and a C compiler; got controller {controller!r}, weight {scenario.weight!r}"
+            f"no damping, a task of m = 2 and a C compiler; got controller {controller!r}, weight {scenario.weight!r}, "
+            f"m = {m}"
         )
     return possible and backend != "numpy"
 
@@ -331,11 +346,20 @@ def run_scenario(scenario: "str | Scenario", controller: str, robot: "str | Robo
     sc0 = scenario if isinstance(scenario, Scenario) else get_scenario(scenario)
     check_controller(controller)
     run = {k: options.pop(k) for k in RUN_OPTIONS if k in options}
-    sc = apply_options(sc0, **options)
     spec = load_robot(robot)
+    spatial = is_spatial(spec)
+    check_robot(sc0, spec)  # a scenario that makes no sense on this robot: refused, naming what does
+    if spatial:  # where the paper's numbers are beyond a real arm (Scenario.spatial), under the caller's options
+        sc0, options = spatial_scenario(sc0, options)
+    sc = apply_options(sc0, **options)
     check_run(sc, spec, run)  # run options and memory, before the model is loaded or compiled
-    generated = _use_generated(controller, sc, run)  # backend='generated' where it cannot be: refused now
-    q0 = initial_configuration(spec, sc.reach) if run.get("q0") is None else np.asarray(run["q0"], dtype=float)
+    generated = _use_generated(controller, sc, run, spec.m)  # backend='generated' where it cannot be: refused now
+    if run.get("q0") is not None:
+        q0 = np.asarray(run["q0"], dtype=float)
+    elif spatial:
+        q0 = spatial_initial_configuration(spec, sc.reach)  # type: ignore[arg-type]
+    else:
+        q0 = initial_configuration(spec, sc.reach)
     mass_scale = run.get("mass_scale", 1.0)
     if not (isinstance(mass_scale, (int, float)) and math.isfinite(mass_scale) and mass_scale > 0):
         raise ScenarioError(f"mass_scale must be a finite number > 0 (1 = the true model), got {mass_scale!r}")
@@ -353,7 +377,7 @@ def run_scenario(scenario: "str | Scenario", controller: str, robot: "str | Robo
     dt = plant.dt
     t_all: Array = np.arange(steps + 1, dtype=float) * dt
     R, dR, ddR = reference_trajectory(sc, tool0, t_all)
-    rec = Recorder(steps, record_every(sc, run.get("record_hz")), spec.n)
+    rec = Recorder(steps, record_every(sc, run.get("record_hz")), spec.n, spec.m, spec.nv)
     rep = Repulsion(sc, plant, np.random.default_rng(sc.seed))
 
     max_condition = _max_condition(run)
@@ -375,7 +399,7 @@ def run_scenario(scenario: "str | Scenario", controller: str, robot: "str | Robo
         # The state after the last step closes the series.
         x_end = plant.tool
         e_end = R[out.k_done] - x_end
-        final_e = float(np.hypot(*e_end))
+        final_e = float(np.hypot(*e_end)) if len(e_end) == 2 else math.hypot(*e_end)
         out.max_e = max(out.max_e, final_e)
         rec.record(out.k_done * dt, plant.q, plant.dq, x_end, R[out.k_done], e_end, plant.force_magnitude,
                    rec.data["cmd"][max(rec.i - 1, 0)], plant.data.qfrc_actuator, rep.dphi)
@@ -384,6 +408,10 @@ def run_scenario(scenario: "str | Scenario", controller: str, robot: "str | Robo
     v = _metrics.lyapunov_series(model, ctrl.law.weight, series["q"], series["dq"], series["dphi"])
     q_end, q_start = series["q"][-1], series["q"][0]
     finite_end = not out.diverged
+    nv = spec.nv
+    # The platform's centre (x, y) and heading: q's first three entries on a planar robot, the
+    # platform body's pose on a spatial one (sim.spatial_robot).
+    pose = kinematics(spec).platform_series(series["q"]) if spatial else series["q"][:, :3]  # type: ignore[arg-type]
     met = _metrics.Metrics(
         duration_s=sim_s,
         aiae_m=out.sum_e / out.k_done if out.k_done else math.nan,
@@ -393,12 +421,12 @@ def run_scenario(scenario: "str | Scenario", controller: str, robot: "str | Robo
         max_wall_force_n=out.max_wall,
         max_contact_force_n=out.max_contact,
         contact_time_s=out.contact_steps * dt,
-        platform_travel_m=_metrics.path_length(series["q"][:, :2]) if finite_end else math.nan,
-        platform_displacement_m=float(np.hypot(*(q_end[:2] - q_start[:2]))) if finite_end else math.nan,
-        platform_max_displacement_m=_metrics.max_displacement(series["q"][:, :2]),
-        platform_yaw_change_rad=float(q_end[2] - q_start[2]) if finite_end else math.nan,
-        arm_displacement_rad=float(np.linalg.norm(q_end[3:] - q_start[3:])) if finite_end else math.nan,
-        arm_max_displacement_rad=_metrics.max_displacement(series["q"][:, 3:]),
+        platform_travel_m=_metrics.path_length(pose[:, :2]) if finite_end else math.nan,
+        platform_displacement_m=float(np.hypot(*(pose[-1, :2] - pose[0, :2]))) if finite_end else math.nan,
+        platform_max_displacement_m=_metrics.max_displacement(pose[:, :2]),
+        platform_yaw_change_rad=float(pose[-1, 2] - pose[0, 2]) if finite_end else math.nan,
+        arm_displacement_rad=float(np.linalg.norm(q_end[nv:] - q_start[nv:])) if finite_end else math.nan,
+        arm_max_displacement_rad=_metrics.max_displacement(series["q"][:, nv:]),
         lyapunov_max=float(np.nanmax(v)) if np.isfinite(v).any() else math.nan,
         lyapunov_final=float(v[-1]) if v.size else math.nan,
         min_sonar_range_m=rep.min_range,
@@ -414,5 +442,5 @@ def run_scenario(scenario: "str | Scenario", controller: str, robot: "str | Robo
         wall_s=wall_s, realtime_factor=sim_s / wall_s if wall_s > 0 else math.inf,
         backend="generated" if generated else "numpy", circle_centre=centre, plausibility=sc.plausibility(),
         walls=plant.walls, obstacles=plant.obstacles, forces=plant.forces,
-        warning_messages=list(plant.messages), max_condition=max_condition,
+        warning_messages=list(plant.messages), max_condition=max_condition, platform_pose=pose,
     )

@@ -38,7 +38,7 @@ _UNITS = {"radius": " m", "period": " s", "laps": "", "ramp_s": " s", "duration_
 
 
 def option_names() -> tuple[str, ...]:
-    own = tuple(f.name for f in fields(Scenario) if f.name not in ("name", "section", "paper", "controllers", "choices", "notes"))
+    own = tuple(f.name for f in fields(Scenario) if f.name not in ("name", "section", "paper", "controllers", "choices", "notes", "spatial"))
     return own + _REFERENCE_OPTIONS + tuple(SERVO_OPTIONS) + tuple(ARM_SERVO_OPTIONS) + _ENV_OPTIONS
 
 

@@ -58,6 +58,7 @@ __all__ = [
     "WallSpec",
     "apply_options",
     "check_controller",
+    "check_robot",
     "get_scenario",
     "initial_configuration",
     "option_names",
@@ -181,6 +182,9 @@ class Scenario:
         seed: seed of the run's random generator (sonar noise).
         choices: value → reason for everything the paper leaves open.
         notes: plausibility and other remarks the report prints.
+        spatial: (option, value, reason) applied on a spatial robot (a URDF/MJCF description)
+            before the caller's options: where the paper's numbers are beyond any real arm
+            (:func:`spatial_scenario`).
     """
 
     name: str
@@ -212,11 +216,14 @@ class Scenario:
     seed: int = 0
     choices: Mapping[str, str] = field(default_factory=dict, compare=False)
     notes: tuple[str, ...] = ()
+    spatial: tuple[tuple[str, Any, str], ...] = field(default=(), compare=False)
 
     def circle_centre(self, tool0: NDArray[np.float64]) -> NDArray[np.float64] | None:
         """The circle's centre for an initial tool point (``None`` for a point reference)."""
         if isinstance(self.reference, Circle):
-            return np.asarray(tool0, dtype=float) + np.array([self.reference.radius, 0.0])
+            tool0 = np.asarray(tool0, dtype=float)
+            # One radius along world +x, in the horizontal plane (a spatial tool keeps its height).
+            return tool0 + np.array([self.reference.radius] + [0.0] * (len(tool0) - 1))
         return None
 
     def plausibility(self) -> list[str]:
@@ -271,8 +278,25 @@ _SECTION5_CHOICES = {
 }
 
 
-def _circle4(name: str, period: float, laps: float, paper: str) -> Scenario:
+#: The slow circle's period on spatial robots (s; see its ``spatial`` reason), the fast one's a quarter of it.
+_SPATIAL_SLOW_PERIOD = 6.0
+
+#: Choices every scenario on a spatial robot adds to its ``choices`` (:func:`spatial_scenario`).
+SPATIAL_CHOICES = {
+    "initial configuration (spatial robots)": "platform at the origin heading +x; the tool straight ahead of the arm's root "
+                                              "at its height, at reach (option) of the arm's longest tool distance, the arm "
+                                              "solved there nearest the middle of its joint ranges (sim.spatial_robot)",
+    "gravity (spatial robots)": "on, as the description or robot file gives it; torque and combined control carry ĝ (Eqs. 24, "
+                                "10), the velocity servos' integrators start holding the gravity torque of their joint",
+    "collision proxies (spatial robots)": "a sphere on the tool and a cylinder of [base] radius for the footprint (the "
+                                          "descriptions ship without meshes); the walls are springs on the tool point, as "
+                                          "on the planar robot",
+}
+
+
+def _circle4(name: str, period: float, laps: float, paper: str, spatial: tuple[tuple[str, Any, str], ...] = ()) -> Scenario:
     return Scenario(
+        spatial=spatial,
         name=name, section="4.2", paper=paper, controllers=("velocity", "torque", "combined"),
         duration_s=laps * period + period / 20, reference=Circle(1.0, period, laps, period / 10),
         kn=_KN4, servo=_SERVO4, weight="identity",
@@ -290,10 +314,18 @@ SCENARIOS: dict[str, Scenario] = {
     s.name: s
     for s in (
         _circle4("slow-circle", 1.0, 3,
-                 "circle r = 1 m, period 1 s: the tracking errors of the three controllers are approximately the same"),
+                 "circle r = 1 m, period 1 s: the tracking errors of the three controllers are approximately the same",
+                 (("period", _SPATIAL_SLOW_PERIOD,
+                   "the paper's 1 s (6.3 m/s, 4 g) is far beyond a real arm's effort limits: on the shipped Panda, Jaco2 and "
+                   "UR5 torque and combined control diverge within 0.3 s; 6 s moves the tool at 1.05 m/s with 1.1 m/s², "
+                   "within the XR4000's 1.5 m/s and 1.5 m/s² (the paper's real platform) and the shipped bases' 1.1 m/s"),)),
         _circle4("fast-circle", 0.1, 10,
                  "circle r = 1 m, period 0.1 s: velocity control's error is much higher; torque and combined control "
-                 "compensate the dynamic interactions"),
+                 "compensate the dynamic interactions",
+                 (("period", _SPATIAL_SLOW_PERIOD / 4,
+                   "the paper's fast circle is 10x its slow one; 10x the spatial slow circle (0.6 s) drives every controller "
+                   "of the shipped arms past their effort limits into divergence; at 4x (1.5 s: 4.2 m/s, 1.8 g) torque and "
+                   "combined control of all three still track within the limits but for a few samples"),)),
         Scenario(
             name="wall", kn=_KN4, servo=_SERVO4, section="4.3",
             paper="the reference is 5 cm inside an object of stiffness 5000 N/m (x direction): velocity control is stiff "
@@ -396,6 +428,56 @@ def get_scenario(name: str) -> Scenario:
         return SCENARIOS[name]
     except (KeyError, TypeError):
         raise ScenarioError(f"unknown scenario {name!r}; known scenarios: {', '.join(SCENARIOS)}") from None
+
+
+#: Scenarios a spatial robot cannot run, and why (the sonar ring and the obstacles are laid out
+#: around a planar arm in the plane z = 0).
+_PLANAR_ONLY = {
+    "obstacles": "its sonar ring and obstacles are laid out for a planar arm in the plane z = 0 (the XR4000's sonar rings "
+                 "below it, shelves at its height)",
+}
+
+
+def check_robot(scenario: "Scenario", spec: Any) -> None:
+    """Refuse a scenario that makes no sense on a robot, naming what does.
+
+    A spatial robot (a URDF/MJCF description) runs every scenario but those of :data:`_PLANAR_ONLY`,
+    and none with a sonar or obstacles; its task must be ``position`` or ``planar`` (a ``pose``
+    task's orientation error is not tracked by the scenarios yet).
+
+    Raises:
+        ScenarioError: naming the scenario, the robot, why, and what it can run.
+    """
+    if getattr(spec, "kind", None) != "spatial":
+        return
+    ok = [n for n, s in SCENARIOS.items() if n not in _PLANAR_ONLY and s.sonar is None and not s.obstacles]
+    why = _PLANAR_ONLY.get(scenario.name)
+    if why is None and (scenario.sonar is not None or scenario.obstacles):
+        why = "it has a sonar ring or obstacles, which are modelled for planar robots only"
+    if why is not None:
+        raise ScenarioError(f"scenario {scenario.name!r} does not run on the spatial robot {spec.name!r}: {why}; "
+                            f"it runs {', '.join(ok)}")
+    if spec.task == "pose":
+        raise ScenarioError(f"robot {spec.name!r} has a 'pose' task (m = 6): the scenarios track a tool point, not an "
+                            "orientation; give the robot file task = 'position' (or 'planar')")
+
+
+def spatial_scenario(scenario: Scenario, options: Mapping[str, Any]) -> tuple[Scenario, dict[str, Any]]:
+    """A scenario as it runs on a spatial robot: its ``spatial`` options under the caller's, and the choices they add.
+
+    Returns:
+        (the scenario with :data:`SPATIAL_CHOICES` and each ``spatial`` reason in its choices, the
+        options to apply: the ``spatial`` ones, each replaced by the caller's of the same name).
+    """
+    from dataclasses import replace
+
+    opts = {k: v for k, v, _ in scenario.spatial}
+    # A caller's period or laps sets the duration itself (sim.scenario_options), so does ours.
+    opts.update({k: v for k, v in options.items() if v is not None})
+    choices = dict(scenario.choices)
+    choices.update(SPATIAL_CHOICES)
+    choices.update({f"{k} (spatial robots)": f"{v:g}: {why}" for k, v, why in scenario.spatial})
+    return replace(scenario, choices=choices), opts
 
 
 def check_controller(name: str) -> str:

@@ -137,6 +137,7 @@ class CommandPath:
 
     def __init__(self, servo: VelocityServo, spec: RobotSpec, control_rate_hz: float) -> None:
         self.servo = servo
+        self.size = spec.nv  # the planar platform's x, y, yaw; a spatial robot's velocity joints
         every = 1.0 if servo.command_rate_hz is None else control_rate_hz / servo.command_rate_hz
         if abs(every - round(every)) > 1e-9 or round(every) < 1:
             raise ScenarioError(
@@ -145,24 +146,25 @@ class CommandPath:
             )
         self.every = int(round(every))
         self.period = self.every / control_rate_hz
-        p = spec.platform
+        # A spatial robot's [base] carries the platform's limits (none without a [base]).
+        p = spec.platform if hasattr(spec, "platform") else getattr(spec, "base", None)
 
         def pick(mine: float | None, robot: float | None) -> float:
             value = mine if mine is not None else robot
             return math.inf if value is None else float(value)
 
-        self.bounds = (pick(servo.max_speed, p.max_speed), pick(servo.max_yaw_rate, p.max_yaw_rate),
-                       pick(servo.max_accel, p.max_accel), pick(servo.max_yaw_accel, p.max_yaw_accel))
+        self.bounds = tuple(pick(getattr(servo, key), getattr(p, key, None))
+                            for key in ("max_speed", "max_yaw_rate", "max_accel", "max_yaw_accel"))
         self.plain = self.every == 1 and not servo.limits and servo.delay_steps == 0
         self.reset()
 
     def reset(self) -> None:
         self.k = 0
-        self.held = np.zeros(3)
-        self.last = np.zeros(3)  # the last command that left the limiter
+        self.held = np.zeros(self.size)
+        self.last = np.zeros(self.size)  # the last command that left the limiter
         # A deque: each command sample moves the line by one in O(1) (a list's pop(0) moves all of
         # it, hours for the longest delays sim.run_limits admits).
-        self.fifo: deque[Array] = deque(np.zeros(3) for _ in range(self.servo.delay_steps))
+        self.fifo: deque[Array] = deque(np.zeros(self.size) for _ in range(self.servo.delay_steps))
         self.limited = 0
 
     def __call__(self, u: Array) -> Array:
