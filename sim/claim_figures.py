@@ -40,6 +40,10 @@ def index_at(result: "SimResult", t: float) -> int:
 
 
 def _points(spec: RobotSpec, q: Array, hold_platform: Array | None = None) -> Array:
+    if getattr(spec, "kind", None) == "spatial":  # the platform, every torque joint's anchor, the tool (3D)
+        from .spatial_robot import kinematics
+
+        return kinematics(spec).points(q, hold_platform)  # type: ignore[arg-type]
     qq = np.array(q, dtype=float)
     if hold_platform is not None:
         qq[:3] = hold_platform
@@ -50,25 +54,36 @@ def configuration_change(result: "SimResult", spec: RobotSpec, t0: float, t1: fl
     """The largest distance any drawn point of the robot moved between ``t0`` and ``t1`` (m).
 
     The points are those of the paper's top views: the platform centre, the arm base and
-    every segment's end (the tool last). With ``arm_only`` the platform is held at its pose at
-    ``t0``, so only what the arm's joints did counts ("the arm gives way").
+    every segment's end (the tool last); on a spatial robot the platform body, every torque
+    joint's anchor and the tool, in 3D. With ``arm_only`` the platform is held at its pose at
+    ``t0`` (its velocity joints at their values there), so only what the arm's joints did counts
+    ("the arm gives way").
     """
     i0, i1 = index_at(result, t0), index_at(result, t1)
     q0, q1 = result.q[i0], result.q[i1]
     if not (np.isfinite(q0).all() and np.isfinite(q1).all()):
         return math.nan
-    hold = q0[:3] if arm_only else None
+    hold = q0[: spec.nv] if arm_only else None
     return float(np.max(np.linalg.norm(_points(spec, q1, hold) - _points(spec, q0, hold), axis=1)))
 
 
 def platform_shift(result: "SimResult", t0: float, t1: float) -> Array:
     """The platform centre's displacement (x, y) between ``t0`` and ``t1`` (m)."""
     i0, i1 = index_at(result, t0), index_at(result, t1)
-    return np.asarray(result.q[i1, :2] - result.q[i0, :2], dtype=float)
+    pose = result.q if result.platform_pose is None else result.platform_pose
+    return np.asarray(pose[i1, :2] - pose[i0, :2], dtype=float)
 
 
 def arm_reach(result: "SimResult", spec: RobotSpec, i: int) -> float:
-    """The tool's distance from the arm base at sample ``i`` as a fraction of the arm's length."""
+    """The tool's distance from the arm base at sample ``i`` as a fraction of the arm's length.
+
+    On a spatial robot: from the arm's root (its first torque joint's anchor) as a fraction of
+    the arm's longest such distance within its joint limits (:attr:`sim.spatial_robot.SpatialKinematics.reach`).
+    """
+    if getattr(spec, "kind", None) == "spatial":
+        from .spatial_robot import kinematics
+
+        return kinematics(spec).reach_fraction(result.q[i])  # type: ignore[arg-type]
     p = arm_points(spec, result.q[i])
     return float(np.linalg.norm(p[-1] - p[1]) / sum(link.length for link in spec.arm))
 
@@ -79,8 +94,10 @@ def _window(result: "SimResult", t0: float, t1: float) -> NDArray[np.bool_]:
 
 def max_error_between(result: "SimResult", t0: float, t1: float) -> float:
     """The largest recorded ‖e‖ with t0 ≤ t ≤ t1 (m)."""
+    from .metrics import error_norm
+
     mask = _window(result, t0, t1)
-    return float(np.max(np.hypot(*result.e[mask].T))) if mask.any() else math.nan
+    return float(np.max(error_norm(result.e[mask]))) if mask.any() else math.nan
 
 
 def aiae_between(result: "SimResult", t0: float, t1: float) -> float:

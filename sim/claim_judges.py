@@ -15,6 +15,7 @@ import numpy as np
 
 from .claim_figures import (aiae_between, arm_reach, configuration_change, consistency_residual, contact_episodes,
                             index_at, max_error_between, platform_shift)
+from .metrics import error_norm
 from .claim_rules import (ABOUT_SAME_RATIO, ERROR_RESOLUTION_M, MUCH_LARGER_RATIO, NOTICEABLE_MOTION_M, RECOVERY_WINDOW_S,
                           RELATION_TOL, SETTLE_S, WORKSPACE_BOUNDARY_REACH, Evidence, Finding)
 
@@ -233,7 +234,9 @@ def platform_torque_moves(ev: Evidence) -> Finding:
 
 def _platform_push(ev: Evidence, key: str) -> Any:
     f = ev[key].scenario_record.forces[0]
-    a = math.radians(float(f.direction)) if f.direction != "normal" else float(ev[key].q[0, 2]) + math.pi / 2
+    r = ev[key]
+    heading = float((r.q if r.platform_pose is None else r.platform_pose)[0, 2])
+    a = math.radians(float(f.direction)) if f.direction != "normal" else heading + math.pi / 2
     return np.array([math.cos(a), math.sin(a)])
 
 
@@ -362,7 +365,7 @@ def obstacles_aiae(ev: Evidence) -> Finding:
 
 def obstacles_peak(ev: Evidence) -> Finding:
     r, u = ev["obstacles/combined"], ev["large-circle/combined"]
-    en = np.hypot(*r.e.T)
+    en = error_norm(r.e)
     t_peak = float(r.t[int(np.argmax(en))])
     episodes = contact_episodes(r)
     near = [ep for ep in episodes if ep[0] <= t_peak <= ep[1] + RECOVERY_WINDOW_S]
@@ -410,7 +413,8 @@ def wall_contact_force_model(ev: Evidence) -> Finding:
 
     r = ev["wall-contact/combined"]
     sc = r.scenario_record
-    n = np.asarray(r.walls[0].normal)
+    n = np.zeros(r.e.shape[1])
+    n[:2] = r.walls[0].normal  # a vertical wall: no z component on a spatial task
     idx = np.flatnonzero(r.force > 0)
     if idx.size < 3:
         return Finding({"contact samples": int(idx.size)}, None, "too little contact to compare.")

@@ -175,21 +175,27 @@ def _cost(scenario: Any, controller: str) -> float:
     return scenario.duration_s * (0.2 if controller in ("velocity", "fixed") else 0.04)
 
 
-def paper_runs(scenarios: tuple[str, ...] | None = None) -> list[RunSpec]:
-    """Every scenario with every controller the paper compares in it, and the extra runs the claims need."""
+def paper_runs(scenarios: tuple[str, ...] | None = None, robot: str = "paper") -> list[RunSpec]:
+    """Every scenario with every controller the paper compares in it, and the extra runs the claims need, on ``robot``."""
+    from dataclasses import replace
+
     from .scenarios import SCENARIOS
 
     names = tuple(SCENARIOS) if scenarios is None else scenarios
-    out = [RunSpec.make(f"{n}/{c}", n, c, cost=_cost(SCENARIOS[n], c)) for n in names for c in SCENARIOS[n].controllers]
+    out = [RunSpec.make(f"{n}/{c}", n, c, cost=_cost(SCENARIOS[n], c), robot=robot)
+           for n in names for c in SCENARIOS[n].controllers]
     needed = {k for cl in CLAIMS for k in cl.needs}
-    out += [s for k, s in EXTRA_RUNS.items() if k in needed and s.scenario in names]
+    out += [s if robot == "paper" else replace(s, robot=robot) for k, s in EXTRA_RUNS.items()
+            if k in needed and s.scenario in names]
     return out
 
 
 # ----------------------------------------------------------------------------- evaluation
-def _unusable(claim: Claim, runs: Runs) -> str | None:
+def _unusable(claim: Claim, runs: Runs, left_out: "dict[str, str] | None" = None) -> str | None:
     for key in claim.needs:
         r = runs.get(key)
+        if r is None and left_out and key.split("/")[0] in left_out:
+            return f"run {key} was not made: {left_out[key.split('/')[0]]}"
         if r is None:
             return f"run {key} was not part of this reproduce"
         if isinstance(r, RunFailure):
@@ -199,7 +205,8 @@ def _unusable(claim: Claim, runs: Runs) -> str | None:
     return None
 
 
-def evaluate(runs: Runs, claims: "tuple[Claim, ...] | None" = None, quick: bool = False, spec: Any = None) -> list[ClaimResult]:
+def evaluate(runs: Runs, claims: "tuple[Claim, ...] | None" = None, quick: bool = False, spec: Any = None,
+             left_out: "dict[str, str] | None" = None) -> list[ClaimResult]:
     """Judge every claim on the runs.
 
     Args:
@@ -207,6 +214,7 @@ def evaluate(runs: Runs, claims: "tuple[Claim, ...] | None" = None, quick: bool 
         claims: the claims (default :data:`CLAIMS`).
         quick: the runs were shortened (``--quick``): every reason says so.
         spec: the robot the runs used (default: the paper's).
+        left_out: scenario → why the robot cannot run it (a claim on it is not comparable, saying so).
 
     Returns:
         One :class:`ClaimResult` a claim, in order. A claim whose function raised is
@@ -221,7 +229,7 @@ def evaluate(runs: Runs, claims: "tuple[Claim, ...] | None" = None, quick: bool 
     for claim in CLAIMS if claims is None else claims:
         error = None
         ev.comparisons = []
-        refusal = _unusable(claim, runs)
+        refusal = _unusable(claim, runs, left_out)
         if refusal is not None:
             finding = Finding({}, None, refusal)
         else:

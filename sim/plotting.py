@@ -115,6 +115,41 @@ def arm_points(spec: RobotSpec, q: Array) -> Array:
     return np.array(pts)
 
 
+class _Drawing:
+    """How a robot is drawn from above: its points, the platform's radius, path and heading.
+
+    A planar robot by :func:`arm_points` and q = [x, y, yaw, …]; a spatial one by MuJoCo's
+    kinematics of its description (:class:`sim.spatial_robot.SpatialKinematics`): the platform
+    body, every torque joint's anchor and the tool, seen from above.
+    """
+
+    def __init__(self, spec: Any, result: "SimResult") -> None:
+        self.spec = spec
+        self.spatial = getattr(spec, "kind", None) == "spatial"
+        if self.spatial:
+            from .spatial_robot import kinematics
+
+            self.kin = kin = kinematics(spec)
+            self.radius = kin.platform_radius
+            self.pose = kin.platform_series(result.q)
+        else:
+            self.radius = spec.platform.radius
+            self.pose = result.q[:, :3]
+
+    def points(self, q: Array) -> Array:
+        return self.kin.points(q)[:, :2] if self.spatial else arm_points(self.spec, q)
+
+    def force_point(self, point: str, q: Array) -> Array:
+        pts = self.points(q)
+        if point == "platform":
+            return pts[0]
+        if point == "tool":
+            return pts[-1]
+        if point.startswith("seg") and point[3:].isdigit():
+            return pts[1 + int(point[3:])]
+        return self.kin.body_position(point, q)[:2]
+
+
 def _instants(result: "SimResult", count: int) -> list[int]:
     return sorted({int(round(i)) for i in np.linspace(0, len(result.t) - 1, count)})
 
@@ -139,17 +174,22 @@ def _time_labels(tips: Sequence[tuple[Array, float, float]], spacing: float) -> 
 
 
 def plot_top_view(ax: "Axes", result: "SimResult", spec: RobotSpec, instants: Sequence[int] | None = None) -> None:
-    """Draw the top view of a run on ``ax`` (sample indices ``instants``, default four evenly spaced)."""
+    """Draw the top view of a run on ``ax`` (sample indices ``instants``, default four evenly spaced).
+
+    ``spec`` is the robot the run used: a planar :class:`RobotSpec` or a spatial robot (drawn from above).
+    """
     from matplotlib.patches import Circle as CirclePatch
 
+    drawing = _Drawing(spec, result)
     idx = list(instants) if instants is not None else _instants(result, 4)
     ax.plot(result.r[:, 0], result.r[:, 1], color="0.6", lw=1.0, ls="--", label="reference")
     ax.plot(result.x[:, 0], result.x[:, 1], color="tab:blue", lw=1.0, label="tool")
-    ax.plot(result.q[:, 0], result.q[:, 1], color="tab:purple", lw=0.8, ls=":", label="platform centre")
+    ax.plot(drawing.pose[:, 0], drawing.pose[:, 1], color="tab:purple", lw=0.8, ls=":", label="platform centre")
     for ob in result.obstacles:
         colour = "tab:red" if ob.collides_with_arm else "tab:green"
         ax.add_patch(CirclePatch(ob.center, ob.radius, color=colour, alpha=0.6))
-    span = np.concatenate([result.r, result.x, result.q[:, :2]] + [np.array([ob.center]) for ob in result.obstacles])
+    span = np.concatenate([result.r[:, :2], result.x[:, :2], drawing.pose[:, :2]]
+                          + [np.array([ob.center]) for ob in result.obstacles])
     lo, hi = np.nanmin(span, axis=0) - 0.5, np.nanmax(span, axis=0) + 0.5
     for w in result.walls:
         nx, ny = w.normal
@@ -162,23 +202,23 @@ def plot_top_view(ax: "Axes", result: "SimResult", spec: RobotSpec, instants: Se
         ax.fill(*zip(*inside), color="0.5", alpha=0.4, hatch="//")
     last = result.q[idx[-1]]
     if result.forces and np.isfinite(last).all():
-        pts = arm_points(spec, last)
         scale = 0.25 / max(math.hypot(*f.force) for f in result.forces)  # the largest force drawn 25 cm long
         for f in result.forces:
-            at = pts[0] if f.point == "platform" else pts[-1] if f.point == "tool" else pts[1 + int(f.point[3:])]
+            at = drawing.force_point(f.point, last)
             ax.annotate("", xy=at, xytext=at - scale * np.asarray(f.force),
                         arrowprops={"arrowstyle": "->", "color": "tab:red", "lw": 2})
             ax.annotate(f"F = {math.hypot(*f.force):.3g} N", at - scale * np.asarray(f.force), color="tab:red", fontsize=8)
     shades = np.linspace(0.3, 1.0, len(idx))
-    radius = spec.platform.radius
+    radius = drawing.radius
     tips: list[tuple[Array, float, float]] = []
     for shade, i in zip(shades, idx):
         q = result.q[i]
         if not np.isfinite(q).all():
             continue
-        pts = arm_points(spec, q)
+        pts = drawing.points(q)
+        yaw = drawing.pose[i, 2]
         ax.add_patch(CirclePatch(pts[0], radius, fill=False, color="tab:purple", alpha=shade, lw=1.2))
-        ax.plot([pts[0, 0], pts[0, 0] + radius * math.cos(q[2])], [pts[0, 1], pts[0, 1] + radius * math.sin(q[2])],
+        ax.plot([pts[0, 0], pts[0, 0] + radius * math.cos(yaw)], [pts[0, 1], pts[0, 1] + radius * math.sin(yaw)],
                 color="tab:purple", alpha=shade, lw=0.8)
         ax.plot(pts[1:, 0], pts[1:, 1], "-o", color="tab:orange", alpha=shade, lw=2, ms=3)
         tips.append((pts[-1], float(result.t[i]), float(shade)))
@@ -211,7 +251,9 @@ def plot_result(result: "SimResult", path: str | Path, robot: "RobotSpec | str |
 
     spec = load_robot(robot if robot is not None else result.robot)
     fig, (ax_e, ax_top) = plt.subplots(1, 2, figsize=(12, 5), gridspec_kw={"width_ratios": [1.2, 1]})
-    err_mm = 1e3 * np.hypot(result.e[:, 0], result.e[:, 1])
+    from .metrics import error_norm
+
+    err_mm = 1e3 * error_norm(result.e)
     ax_e.plot(result.t, err_mm, color="tab:blue", label="‖e‖")
     ax_e.set_xlabel("t [s]")
     ax_e.set_ylabel("task error ‖e‖ [mm]")

@@ -44,6 +44,7 @@ class ReportInputs:
 
     ``figures`` are the sweeps' and the analysis's (their sections pick them by file name);
     ``scenario_figures`` the scenarios', ``None`` to have :func:`write_report` draw them.
+    ``robot`` is the robot the runs used; ``left_out`` the scenarios it cannot run, with why.
     """
 
     runs: Runs
@@ -57,6 +58,8 @@ class ReportInputs:
     total_wall_s: float
     figures: list[Figure] = field(default_factory=list)
     scenario_figures: dict[str, list[Figure]] | None = None
+    robot: str = "paper"
+    left_out: dict[str, str] = field(default_factory=dict)
 
 
 def _clean(value: Any) -> Any:
@@ -86,7 +89,8 @@ def claims_json(inp: ReportInputs) -> dict[str, Any]:
     paper_runs = {k: _run_json(r) for k, r in inp.runs.items() if not k.startswith(("sensitivity/", "analysis/"))}
     return _clean({
         "quick": inp.quick,
-        "robot": "paper",
+        "robot": inp.robot,
+        **({"left_out": inp.left_out} if inp.left_out else {}),
         "scenarios": list(inp.scenarios),
         "summary": counts,
         "thresholds": [{"name": t.name, "value": t.value, "unit": t.unit, "why": t.why} for t in THRESHOLDS],
@@ -143,7 +147,10 @@ class _Shared:
         choices: dict[tuple[str, str], list[str]] = {}
         caveats: dict[str, list[str]] = {}
         for name in inp.scenarios:
-            for item in SCENARIOS[name].choices.items():
+            # The choices as the runs had them (a spatial robot's add to the scenario's own).
+            run = next((r for k, r in inp.runs.items() if k.split("/")[0] == name and not isinstance(r, RunFailure)), None)
+            sc_choices = SCENARIOS[name].choices if inp.robot == "paper" or run is None else run.scenario_record.choices
+            for item in sc_choices.items():
                 choices.setdefault(item, []).append(name)
             for note in _plausibility(inp, name):
                 caveats.setdefault(note, []).append(name)
@@ -259,6 +266,29 @@ def _runs_section(inp: ReportInputs) -> list[str]:
     return lines + table(["run", "simulated [s]", "wall [s]", "realtime factor", "law", "stopped / diverged"], rows)
 
 
+def _robot_source(robot: str) -> str:
+    """Where the robot's file is, as the report names it (the paper's as it always has)."""
+    if robot == "paper":
+        return "symbolic/robots/paper.toml"
+    from symbolic.robot import load_robot
+
+    spec = load_robot(robot)
+    desc = f"; description {Path(spec.description_path).name}" if getattr(spec, "kind", None) == "spatial" else ""
+    return f"{Path(spec.source).name}{desc}"
+
+
+def _robot_lines(inp: ReportInputs) -> list[str]:
+    """What differs on a robot other than the paper's: the scenarios left out, the sweeps, the slowed circles."""
+    if inp.robot == "paper":
+        return []
+    lines = [f"> **Robot `{inp.robot}`**, not the paper's: the claims are judged on this robot's runs. The sensitivity "
+             "sweeps and the linear analysis are the paper robot's and are not run here. Where a scenario's numbers are "
+             "beyond a real arm, the robot runs it with the values and reasons of its choices marked *(spatial robots)*."]
+    for name, why in inp.left_out.items():
+        lines += [">", f"> Left out: `{name}`: {why}."]
+    return lines + [""]
+
+
 def write_report(inp: ReportInputs, out: Path) -> tuple[Path, Path]:
     """Write ``out/report.md``, ``out/claims.json`` and the scenarios' figures; returns the two files.
 
@@ -278,7 +308,8 @@ def write_report(inp: ReportInputs, out: Path) -> tuple[Path, Path]:
         head += [f"> **QUICK RUN** (`--quick`): every run is capped at {QUICK_DURATION_S:g} s of simulated time and the sweeps "
                  "are thinned. The verdicts below are of these shortened runs, **not** of the paper's scenarios; run "
                  "`combined-control reproduce` without `--quick` for those.", ""]
-    head += [f"Robot `paper` (symbolic/robots/paper.toml); scenarios {', '.join(f'`{s}`' for s in inp.scenarios)}; "
+    head += _robot_lines(inp)
+    head += [f"Robot `{inp.robot}` ({_robot_source(inp.robot)}); scenarios {', '.join(f'`{s}`' for s in inp.scenarios)}; "
              f"Python {platform.python_version()}, MuJoCo {mujoco.__version__}; {len(inp.runs)} runs in "
              f"{inp.total_wall_s:.1f} s on {inp.workers} worker(s). Each scenario runs every controller the paper compares "
              "in it; the extra runs some claims need (`segment-force/fixed`: the same force with the platform held; "

@@ -21,7 +21,7 @@ from .plotting import Figure
 from .report import FIGURES, ReportInputs, scenario_figures, write_report
 from .runset import RunFailure, RunSpec, run_all
 
-__all__ = ["ReproduceResult", "plan", "reproduce"]
+__all__ = ["ReproduceResult", "plan", "reproduce", "robot_scenarios"]
 
 
 @dataclass
@@ -50,17 +50,52 @@ def _scenarios(names: "tuple[str, ...] | None") -> tuple[str, ...]:
     return tuple(dict.fromkeys(names))
 
 
-def plan(scenarios: "tuple[str, ...] | None" = None, quick: bool = False, sweeps: bool = True) -> list[RunSpec]:
-    """Every run a reproduce makes, in no particular order.
+def robot_scenarios(names: "tuple[str, ...] | None", robot: str = "paper") -> tuple[tuple[str, ...], dict[str, str]]:
+    """The scenarios a reproduce runs on ``robot``, and those it leaves out with why.
+
+    Every scenario the robot can run (:func:`sim.scenarios.check_robot`) when none are named; the
+    named ones otherwise, each of which it must be able to run.
 
     Raises:
-        ScenarioError: an unknown scenario name (listing the known ones).
+        ScenarioError: an unknown scenario, or a named one the robot cannot run (saying why).
+    """
+    from symbolic.robot import load_robot
+
+    from .scenarios import SCENARIOS, check_robot
+
+    chosen = _scenarios(names)
+    if robot == "paper":
+        return chosen, {}
+    spec = load_robot(robot)
+    runs: tuple[str, ...] = ()
+    left: dict[str, str] = {}
+    for name in chosen:
+        try:
+            check_robot(SCENARIOS[name], spec)
+        except ScenarioError as exc:
+            if names is not None:
+                raise
+            left[name] = str(exc)
+        else:
+            runs += (name,)
+    return runs, left
+
+
+def plan(scenarios: "tuple[str, ...] | None" = None, quick: bool = False, sweeps: bool = True,
+         robot: str = "paper") -> list[RunSpec]:
+    """Every run a reproduce makes, in no particular order.
+
+    The sensitivity sweeps and the linear analysis are the paper robot's (:mod:`sim.sensitivity`,
+    :mod:`sim.analysis`): on another robot ``sweeps`` adds nothing.
+
+    Raises:
+        ScenarioError: an unknown scenario name (listing the known ones), or one the robot cannot run.
     """
     from . import analysis, sensitivity
 
-    names = _scenarios(scenarios)
-    specs = [s.quick() if quick else s for s in paper_runs(names)]
-    if sweeps:
+    names, _ = robot_scenarios(scenarios, robot)
+    specs = [s.quick() if quick else s for s in paper_runs(names, robot)]
+    if sweeps and robot == "paper":
         specs += sensitivity.tasks(quick) + analysis.tasks(quick)
     return specs
 
@@ -74,6 +109,7 @@ def reproduce(
     sweeps: bool = True,
     progress: bool | None = None,
     scheduler: str | None = None,
+    robot: str = "paper",
 ) -> ReproduceResult:
     """Run everything and write ``out/report.md``, ``out/claims.json`` and ``out/figures/``.
 
@@ -87,6 +123,9 @@ def reproduce(
         progress: draw the runs' progress on stderr as they finish (:class:`sim.progress.Progress`);
             ``None``: only when stderr is a terminal.
         scheduler: run on the Dask cluster of this scheduler instead of a local one.
+        robot: the robot every run uses (a shipped robot's name or a robot file's path). On a
+            spatial robot the scenarios it cannot run are left out (the report says why) and the
+            sweeps, which are the paper robot's, are not run.
 
     Returns:
         What was written; its ``wall_s`` is the total the report states (everything but writing
@@ -100,14 +139,18 @@ def reproduce(
     from . import analysis, sensitivity
     from .progress import Progress
 
+    from symbolic.robot import load_robot
+
     start = time.perf_counter()
-    names = _scenarios(scenarios)
-    specs = plan(names, quick, sweeps)
+    names, left_out = robot_scenarios(scenarios, robot)
+    spec = load_robot(robot)
+    specs = plan(names, quick, sweeps, robot)
+    sweeps = sweeps and robot == "paper"
     cost = {s.key: s.cost for s in specs}
     with Progress(len(cost), "reproduce", unit="runs", enabled=progress, work=sum(cost.values())) as bar:
         runs, walls = run_all(specs, workers=workers, progress=lambda key, *_: bar.done(key, cost[key]), scheduler=scheduler)
     main = {k: r for k, r in runs.items() if not k.startswith(("sensitivity/", "analysis/"))}
-    claims = evaluate(main, quick=quick)
+    claims = evaluate(main, quick=quick, spec=spec, left_out=left_out)
     outdir = Path(out)
     sens = an = None
     figures: list[Figure] = []
@@ -120,7 +163,8 @@ def reproduce(
     # One clock for both totals: the command line prints the number the report states.
     total = time.perf_counter() - start
     inputs = ReportInputs(runs=runs, walls=walls, claims=claims, sensitivity=sens, analysis=an, quick=quick, scenarios=names,
-                          workers=workers, total_wall_s=total, figures=figures, scenario_figures=scen_figs)
+                          workers=workers, total_wall_s=total, figures=figures, scenario_figures=scen_figs, robot=robot,
+                          left_out=left_out)
     report, cj = write_report(inputs, outdir)
     return ReproduceResult(report, cj, claims, [k for k, r in runs.items() if isinstance(r, RunFailure)],
                            [c.id for c in claims if c.error], len(runs), total)

@@ -42,6 +42,7 @@ class RunSpec:
         scenario, controller: as :func:`sim.runner.run_scenario` takes them.
         options: ``run_scenario`` keyword options, as sorted (name, value) pairs (hashable).
         cost: a rough guess of the run's wall time (s), used only to start long runs first.
+        robot: the robot it runs on (a shipped robot's name or a robot file's path).
     """
 
     key: str
@@ -49,11 +50,12 @@ class RunSpec:
     controller: str
     options: tuple[tuple[str, Any], ...] = ()
     cost: float = 1.0
+    robot: str = "paper"
 
     @staticmethod
-    def make(key: str, scenario: str, controller: str, cost: float = 1.0, **options: Any) -> "RunSpec":
+    def make(key: str, scenario: str, controller: str, cost: float = 1.0, *, robot: str = "paper", **options: Any) -> "RunSpec":
         """A spec with ``options`` given as keywords."""
-        return RunSpec(key, scenario, controller, tuple(sorted(options.items())), cost)
+        return RunSpec(key, scenario, controller, tuple(sorted(options.items())), cost, robot)
 
     def quick(self) -> "RunSpec":
         """The spec with its simulated time capped at :data:`QUICK_DURATION_S`."""
@@ -62,7 +64,7 @@ class RunSpec:
         opts = dict(self.options)
         full = float(opts.get("duration_s", get_scenario(self.scenario).duration_s))
         opts["duration_s"] = min(full, QUICK_DURATION_S)
-        return RunSpec(self.key, self.scenario, self.controller, tuple(sorted(opts.items())), min(self.cost, 1.0))
+        return RunSpec(self.key, self.scenario, self.controller, tuple(sorted(opts.items())), min(self.cost, 1.0), self.robot)
 
 
 @dataclass(frozen=True)
@@ -87,7 +89,7 @@ def run_one(spec: RunSpec) -> "tuple[str, SimResult | RunFailure, float]":
 
     start = time.perf_counter()
     try:
-        result: "SimResult | RunFailure" = run_scenario(spec.scenario, spec.controller, "paper", **dict(spec.options))
+        result: "SimResult | RunFailure" = run_scenario(spec.scenario, spec.controller, spec.robot, **dict(spec.options))
     except Exception as exc:  # noqa: BLE001 -- reported per run; one broken run must not lose the rest
         result = RunFailure(spec.key, f"{type(exc).__name__}: {exc}", traceback.format_exc())
     return spec.key, result, time.perf_counter() - start

@@ -79,7 +79,9 @@ def scenario_plots(results: "dict[str, SimResult]", outdir: Path, name: str) -> 
     names = list(results)
     forces = any(np.nanmax(r.force, initial=0.0) > 0 for r in results.values())
     fig, axes = plt.subplots(1, 2 if forces else 1, figsize=(12 if forces else 7, 4), squeeze=False)
-    error = {c: 1e3 * np.hypot(*r.e.T) for c, r in results.items()}
+    from .metrics import error_norm
+
+    error = {c: 1e3 * error_norm(r.e) for c, r in results.items()}
     under_e = _panel(axes[0, 0], results, error, lambda c: f"{c} (AIAE {1e3 * results[c].metrics.aiae_m:.3g} mm)")
     log = axes[0, 0].get_yscale() == "log"
     axes[0, 0].set(xlabel="t [s]", ylabel="task error ‖e‖ [mm]", title=f"{name}: task error")
@@ -99,7 +101,7 @@ def scenario_plots(results: "dict[str, SimResult]", outdir: Path, name: str) -> 
     fig.tight_layout()
     error_fig = Figure(save_figure(fig, outdir / f"{name}-error.png"), caption)
 
-    spec = load_robot("paper")
+    spec = load_robot(next(iter(results.values())).robot)  # the robot the runs used
     fig, axes = plt.subplots(1, len(results), figsize=(5 * len(results), 5), squeeze=False)
     for ax, (ctrl, r) in zip(axes[0], results.items()):
         plot_top_view(ax, r, spec)

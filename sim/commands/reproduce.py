@@ -17,6 +17,9 @@ HELP = "run every paper scenario with every controller it compares; write report
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", default="reproduce-out", metavar="DIR", help="output folder (default: reproduce-out)")
+    p.add_argument("--robot", default="paper",
+                   help="a shipped robot's name or a robot file's path (default: paper); on a spatial robot the "
+                        "scenarios it cannot run and the sweeps are left out, and the report says why")
     p.add_argument("--quick", action="store_true",
                    help="short runs and thinned sweeps, for tests; the report is labelled QUICK and its verdicts are not the paper's")
     p.add_argument("--scenarios", metavar="LIST", help="comma-separated scenarios to run (default: all)")
@@ -27,11 +30,16 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--no-sweeps", action="store_true", help="skip the sensitivity sweeps and the linear analysis")
 
 
+def _names(args: argparse.Namespace) -> "tuple[str, ...] | None":
+    return None if args.scenarios is None else tuple(s.strip() for s in args.scenarios.split(",") if s.strip())
+
+
 def _check(args: argparse.Namespace) -> None:
-    """The output folder and the worker count, before the first of many minutes of runs."""
+    """The worker count, the output folder, the robot and its scenarios, before the first of many minutes of runs."""
     from symbolic.errors import ScenarioError
 
     from sim.paths import output_dir, output_file
+    from sim.reproduce import robot_scenarios
 
     cap = max(2, os.cpu_count() or 1)
     if not 1 <= args.workers <= cap:
@@ -42,17 +50,19 @@ def _check(args: argparse.Namespace) -> None:
         output_dir(out / "figures", "--out")
         for name in ("report.md", "claims.json"):
             output_file(out / name, "--out")
+    if args.robot != "paper":  # the robot loads and can run what is asked of it (the paper's: checked as always)
+        robot_scenarios(_names(args), args.robot)
 
 
 def run(args: argparse.Namespace) -> int:
     from sim.reproduce import reproduce
 
     _check(args)
-    names = None if args.scenarios is None else tuple(s.strip() for s in args.scenarios.split(",") if s.strip())
+    names = _names(args)
 
     # progress None: a bar on stderr only when it is a terminal (sim.progress.wanted).
     res = reproduce(args.out, quick=args.quick, scenarios=names, workers=args.workers, sweeps=not args.no_sweeps,
-                    progress=args.progress, scheduler=args.scheduler)
+                    progress=args.progress, scheduler=args.scheduler, robot=args.robot)
     width = max((len(c.id) for c in res.claims), default=10)
     for c in res.claims:
         print(f"{c.id:<{width}}  {c.verdict}")
