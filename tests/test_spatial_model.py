@@ -21,23 +21,9 @@ from symbolic.backend import backend
 from symbolic.model import derive
 from symbolic.spatial.lagrangian import spatial_lagrangian
 
-ROBOTS = Path(__file__).resolve().parent.parent / "symbolic" / "robots" / "descriptions" / "example-robot-data" / "robots"
-PANDA = ROBOTS / "panda_description" / "urdf" / "panda.urdf"
-UR5 = ROBOTS / "ur_description" / "urdf" / "ur5_robot.urdf"
+from spatial_helpers import PANDA, panda_on_base
 
-PANDA_ON_BASE = f"""
-name = "panda-on-base-test"
-description = "{PANDA}"
-tool = "panda_hand"
-tool_offset = [0.0, 0.0, 0.1034]
-task = "position"
-velocity = ["base_x", "base_y", "base_yaw"]
-[base]
-mass = 60.0
-inertia = 1.35
-mount = [0.1, 0.0, 0.335]
-rpy = [0.0, 0.0, 0.3]
-"""
+PANDA_ON_BASE = panda_on_base()
 
 # A small arm of our own: revolute about tilted axes, a prismatic joint with an anchor, a
 # fixed joint and an off-path finger that must be locked and lumped.

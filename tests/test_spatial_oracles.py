@@ -29,6 +29,7 @@ from numeric.spatial_oracles import MujocoSpatialOracle, PinocchioSpatialOracle 
 from symbolic.model import derive  # noqa: E402
 from symbolic.robot import load_robot  # noqa: E402
 from symbolic.spatial.mujoco_model import TOOL_SITE, mujoco_model, qpos_index  # noqa: E402
+from spatial_helpers import ERD, UR5_MJCF, batch as _batch, random_states as _states
 
 #: Pairwise agreement: ‖a − b‖ ≤ RTOL · max(1, ‖a‖), a the first of the pair.
 RTOL = 1e-9
@@ -36,9 +37,6 @@ RTOL = 1e-9
 FD_STEP, FD_RTOL = 1e-6, 1e-6
 NAMES = ("H", "Cdq", "g", "x", "J", "Jdotdq")
 
-DESCRIPTIONS = Path(__file__).resolve().parent.parent / "symbolic" / "robots" / "descriptions"
-ERD = DESCRIPTIONS / "example-robot-data" / "robots"
-UR5_MJCF = DESCRIPTIONS / "ur5-mjcf" / "ur5_on_base.xml"
 HAVE_MJCF = importlib.util.find_spec("symbolic.description.mjcf") is not None
 
 ROBOTS: dict[str, str] = {
@@ -112,28 +110,6 @@ def _toolkit(spec: Any) -> Any:
     sm = derive(spec, "casadi")
     outs = [sm.H, sm.C @ sm.dq, sm.g, sm.x, sm.J, sm.Jdot @ sm.dq, sm.Hdot, sm.C]
     return ca.Function("terms", [sm.q, sm.dq], outs)
-
-
-def _batch(f: Any, Q: np.ndarray, DQ: np.ndarray) -> list[np.ndarray]:
-    """f at N states at once (``f.map``): each output as (N, rows) or (N, rows, cols)."""
-    N = len(Q)
-    out = []
-    for k, value in enumerate(f.map(N)(Q.T, DQ.T)):
-        rows, cols = f.size1_out(k), f.size2_out(k)
-        a = np.array(value)
-        out.append(a.T if cols == 1 else a.reshape(rows, N, cols).transpose(1, 0, 2))
-    return out
-
-
-def _states(spec: Any, N: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
-    """q within each joint's limits (else [−π, π] rad, [−1, 1] m), dq in [−2, 2]."""
-    rng = np.random.default_rng(seed)
-    Q = np.empty((N, spec.n))
-    for step, i in zip(spec.reduced.steps, spec.reduced.q_index):
-        j = step.joint
-        lo, hi = j.limits if j.limits else ((-math.pi, math.pi) if j.type == "revolute" else (-1.0, 1.0))
-        Q[:, i] = rng.uniform(lo, hi, N)
-    return Q, rng.uniform(-2.0, 2.0, (N, spec.n))
 
 
 def _agree(a: np.ndarray, b: np.ndarray) -> float:

@@ -36,6 +36,7 @@ from symbolic.model import derive  # noqa: E402
 from symbolic.robot import load_robot  # noqa: E402
 from symbolic.spatial.lagrangian import spatial_lagrangian  # noqa: E402
 from symbolic.spatial.recursive import rotation_vector as graph_rotation_vector  # noqa: E402
+from spatial_helpers import PANDA, batch as _batch, panda_on_base, random_states as _states
 
 #: Pairwise agreement of two implementations: ‖a − b‖ ≤ RTOL · max(1, ‖a‖).
 RTOL = 1e-9
@@ -51,22 +52,7 @@ ULPS = 16 * float(np.finfo(float).eps)
 #: Rotation matrices computed along different paths (products of ~10 rotations, Rodrigues').
 COMPOSED_ATOL = 1e-14
 
-PANDA = (Path(__file__).resolve().parent.parent / "symbolic" / "robots" / "descriptions" / "example-robot-data"
-         / "robots" / "panda_description" / "urdf" / "panda.urdf")
-
-PANDA_POSE = f"""
-name = "panda-pose"
-description = "{PANDA}"
-tool = "panda_hand"
-tool_offset = [0.0, 0.0, 0.1034]
-task = "pose"
-velocity = ["base_x", "base_y", "base_yaw"]
-[base]
-mass = 60.0
-inertia = 1.35
-mount = [0.1, 0.0, 0.335]
-rpy = [0.0, 0.0, 0.3]
-"""
+PANDA_POSE = panda_on_base("panda-pose", task="pose")
 
 # Tilted axes, a prismatic joint (a zero column of J_ω) and a tool frame rotated off its link.
 SMALL_URDF = """<?xml version="1.0"?>
@@ -135,28 +121,6 @@ def _toolkit(spec: Any) -> Any:
     sm = derive(spec, "casadi")
     outs = [sm.H, sm.Cdq, sm.g, sm.x, sm.J, sm.Jdotdq, sm.R, sm.Jdot @ sm.dq]
     return ca.Function("pose", [sm.q, sm.dq], outs)
-
-
-def _batch(f: Any, Q: np.ndarray, DQ: np.ndarray) -> list[np.ndarray]:
-    """f at N states at once: each output as (N, rows) or (N, rows, cols)."""
-    N = len(Q)
-    out = []
-    for k, value in enumerate(f.map(N)(Q.T, DQ.T)):
-        rows, cols = f.size1_out(k), f.size2_out(k)
-        a = np.array(value)
-        out.append(a.T if cols == 1 else a.reshape(rows, N, cols).transpose(1, 0, 2))
-    return out
-
-
-def _states(spec: Any, N: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
-    """q within each joint's limits (else [−π, π] rad, [−1, 1] m), dq in [−2, 2]."""
-    rng = np.random.default_rng(seed)
-    Q = np.empty((N, spec.n))
-    for step, i in zip(spec.reduced.steps, spec.reduced.q_index):
-        j = step.joint
-        lo, hi = j.limits if j.limits else ((-math.pi, math.pi) if j.type == "revolute" else (-1.0, 1.0))
-        Q[:, i] = rng.uniform(lo, hi, N)
-    return Q, rng.uniform(-2.0, 2.0, (N, spec.n))
 
 
 def _rotations(seed: int) -> list[np.ndarray]:
