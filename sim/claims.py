@@ -177,16 +177,13 @@ def _cost(scenario: Any, controller: str) -> float:
 
 def paper_runs(scenarios: tuple[str, ...] | None = None, robot: str = "paper") -> list[RunSpec]:
     """Every scenario with every controller the paper compares in it, and the extra runs the claims need, on ``robot``."""
-    from dataclasses import replace
-
     from .scenarios import SCENARIOS
 
     names = tuple(SCENARIOS) if scenarios is None else scenarios
-    out = [RunSpec.make(f"{n}/{c}", n, c, cost=_cost(SCENARIOS[n], c), robot=robot)
-           for n in names for c in SCENARIOS[n].controllers]
+    out = [RunSpec.make(f"{n}/{c}", n, c, cost=_cost(SCENARIOS[n], c)) for n in names for c in SCENARIOS[n].controllers]
     needed = {k for cl in CLAIMS for k in cl.needs}
-    out += [s if robot == "paper" else replace(s, robot=robot) for k, s in EXTRA_RUNS.items()
-            if k in needed and s.scenario in names]
+    out += [s for k, s in EXTRA_RUNS.items() if k in needed and s.scenario in names]
+    out = out if robot == "paper" else [s.on(robot) for s in out]
     return out
 
 

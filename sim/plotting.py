@@ -139,7 +139,7 @@ class _Drawing:
     def points(self, q: Array) -> Array:
         return self.kin.points(q)[:, :2] if self.spatial else arm_points(self.spec, q)
 
-    def force_point(self, point: str, q: Array) -> Array:
+    def force_point(self, point: str, q: Array) -> Any:
         pts = self.points(q)
         if point == "platform":
             return pts[0]

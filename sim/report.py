@@ -273,7 +273,8 @@ def _robot_source(robot: str) -> str:
     from symbolic.robot import load_robot
 
     spec = load_robot(robot)
-    desc = f"; description {Path(spec.description_path).name}" if getattr(spec, "kind", None) == "spatial" else ""
+    path = getattr(spec, "description_path", None)  # a spatial robot's URDF/MJCF
+    desc = f"; description {Path(path).name}" if path else ""
     return f"{Path(spec.source).name}{desc}"
 
 

@@ -53,9 +53,15 @@ class RunSpec:
     robot: str = "paper"
 
     @staticmethod
-    def make(key: str, scenario: str, controller: str, cost: float = 1.0, *, robot: str = "paper", **options: Any) -> "RunSpec":
+    def make(key: str, scenario: str, controller: str, cost: float = 1.0, **options: Any) -> "RunSpec":
         """A spec with ``options`` given as keywords."""
-        return RunSpec(key, scenario, controller, tuple(sorted(options.items())), cost, robot)
+        return RunSpec(key, scenario, controller, tuple(sorted(options.items())), cost)
+
+    def on(self, robot: str) -> "RunSpec":
+        """The same run on another robot."""
+        from dataclasses import replace
+
+        return replace(self, robot=robot)
 
     def quick(self) -> "RunSpec":
         """The spec with its simulated time capped at :data:`QUICK_DURATION_S`."""

@@ -25,13 +25,16 @@ from __future__ import annotations
 import math
 from collections import deque
 from dataclasses import dataclass
-from typing import Sequence
+from typing import TYPE_CHECKING, Sequence
 
 import numpy as np
 from numpy.typing import NDArray
 
 from symbolic.errors import ScenarioError
 from symbolic.robot import RobotSpec
+
+if TYPE_CHECKING:
+    from symbolic.spatial.spec import SpatialSpec
 
 __all__ = ["CommandPath", "PlatformServo", "VelocityServo", "servo_actuators"]
 
@@ -127,7 +130,8 @@ class CommandPath:
 
     Args:
         servo: the platform servo.
-        spec: the robot (its file's limits fill the servo's ``None`` limits).
+        spec: the robot (its file's limits fill the servo's ``None`` limits: the planar platform's, a
+            spatial robot's ``[base]``); one command entry per velocity joint.
         control_rate_hz: the outer controller's rate.
 
     Attributes:
@@ -135,7 +139,7 @@ class CommandPath:
         limited: command samples the limits changed.
     """
 
-    def __init__(self, servo: VelocityServo, spec: RobotSpec, control_rate_hz: float) -> None:
+    def __init__(self, servo: VelocityServo, spec: "RobotSpec | SpatialSpec", control_rate_hz: float) -> None:
         self.servo = servo
         self.size = spec.nv  # the planar platform's x, y, yaw; a spatial robot's velocity joints
         every = 1.0 if servo.command_rate_hz is None else control_rate_hz / servo.command_rate_hz

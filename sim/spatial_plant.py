@@ -101,7 +101,8 @@ class SpatialPlant(Plant):
         from symbolic.spatial.mujoco_model import TOOL_SITE, compile_model, mujoco_spec, qpos_index
         from symbolic.spatial.spec import BASE_JOINTS
 
-        self.spec = spec = robot
+        spec = robot
+        self.spec = robot  # type: ignore[assignment]  # a Plant whose robot is a SpatialSpec
         if not (isinstance(control_rate_hz, (int, float)) and math.isfinite(control_rate_hz) and control_rate_hz > 0):
             raise ScenarioError(f"control rate must be a finite number of Hz > 0, got {control_rate_hz!r}")
         if isinstance(substeps, bool) or not (isinstance(substeps, int) and substeps >= 1):
@@ -175,7 +176,7 @@ class SpatialPlant(Plant):
                                   quat=[math.cos(a / 2), 0.0, 0.0, math.sin(a / 2)], rgba=[0.6, 0.6, 0.6, 0.5],
                                   contype=0, conaffinity=0)
         # Force points as sites, so the world's forces use the planar plant's machinery.
-        force_sites = {}
+        force_sites: dict[str, str] = {}
         for f in self.forces:
             if f.point not in force_sites:
                 force_sites[f.point] = self._force_site(ms, points[f.point], f"cc_force_{len(force_sites)}")
