@@ -30,6 +30,7 @@ __all__ = [
     "Reference",
     "control_acceleration",
     "null_space_law",
+    "task_error",
     "task_law",
     "velocity_law",
 ]
@@ -175,12 +176,66 @@ def check_reference(ref: Any, m: int, n: int) -> Reference:
     )
 
 
-def task_law(ref: Reference, x: Array, dx: Array, Kp: Array, Kd: Array) -> Array:
+#: The task dimension of a pose task: x = [p; φ], φ the rotation vector of the tool's orientation.
+POSE_TASK = 6
+
+
+def task_error(r: Array, x: Array) -> Array:
+    """The task error e = r − x; for a pose task its orientation part is log(R_d Rᵀ).
+
+    .. math::
+
+        e = r - x \\quad (m = 2, 3), \\qquad
+        e = \\begin{bmatrix} r_p - p \\\\ \\log(\\exp([r_\\phi]_\\times)\\exp([\\phi]_\\times)^T) \\end{bmatrix} \\quad (m = 6)
+
+    Rotation vectors do not subtract (:mod:`numeric.orientation`): a pose task's orientation error
+    is the world-frame rotation vector that turns the tool's orientation onto the desired one, so
+    that with J q̇ = [ṗ; ω] (the geometric Jacobian of a pose task) ė_o = −ω near the reference
+    and Eq. 7 drives it to zero as it drives the position error. It is
+    :func:`numeric.orientation.orientation_error` of the two rotations, computed here from the
+    rotation vectors' quaternions directly (a control step cannot afford two matrices, their
+    checks and Shepperd's method; ``tests/test_spatial_simulation.py`` holds the two equal).
+    """
+    if x.shape[0] != POSE_TASK:
+        return r - x
+    e = np.empty(POSE_TASK)
+    e[:3] = r[:3] - x[:3]
+    wd, (ax, ay, az) = _half_angle_quaternion(r[3:].tolist())
+    w, (bx, by, bz) = _half_angle_quaternion(x[3:].tolist())
+    # q_e = q_d ⊗ q̄, the rotation R_d Rᵀ (q̄ = (w, −b)), in Python floats: a control step cannot
+    # afford NumPy's per-scalar cost (np.cross alone is 10 µs).
+    qw = wd * w + ax * bx + ay * by + az * bz
+    qx = -wd * bx + w * ax - (ay * bz - az * by)
+    qy = -wd * by + w * ay - (az * bx - ax * bz)
+    qz = -wd * bz + w * az - (ax * by - ay * bx)
+    if qw < 0:  # the shorter of the two rotations
+        qw, qx, qy, qz = -qw, -qx, -qy, -qz
+    norm = math.sqrt(qx * qx + qy * qy + qz * qz)
+    # 2 atan2(|v|, w) v / |v|, numeric.orientation's logarithm (2 v at its SMALL_ANGLE).
+    scale = 2.0 if norm < 1e-12 else 2.0 * math.atan2(norm, qw) / norm
+    e[3], e[4], e[5] = scale * qx, scale * qy, scale * qz
+    return e
+
+
+def _half_angle_quaternion(phi: list[float]) -> tuple[float, tuple[float, float, float]]:
+    """exp(φ) as a unit quaternion (cos(θ/2), sin(θ/2) φ/θ), θ = |φ| (the series below 1e-8)."""
+    x, y, z = phi
+    theta = math.sqrt(x * x + y * y + z * z)
+    if theta < 1e-8:  # sin(θ/2)/θ = 1/2 − θ²/48: the quadratic term is below rounding
+        return 1.0 - theta * theta / 8.0, (0.5 * x, 0.5 * y, 0.5 * z)
+    k = math.sin(0.5 * theta) / theta
+    return math.cos(0.5 * theta), (k * x, k * y, k * z)
+
+
+def task_law(ref: Reference, x: Array, dx: Array, Kp: Array, Kd: Array, e: Array | None = None) -> Array:
     """The task-space control acceleration (Eq. 7).
 
     .. math::
 
         \\ddot x_c = \\ddot r + K_d \\dot e + K_p e, \\qquad e = r - x
+
+    (e of :func:`task_error`, or ``e`` if the caller has it: a pose task's orientation part is
+    log(R_d Rᵀ), its ṙ, r̈ the desired angular velocity and acceleration.)
 
     Args:
         ref: the task reference (r, ṙ, r̈); its null-space part is not used.
@@ -190,7 +245,7 @@ def task_law(ref: Reference, x: Array, dx: Array, Kp: Array, Kd: Array) -> Array
     Returns:
         ẍ_c (m,).
     """
-    return ref.ddr + Kd @ (ref.dr - dx) + Kp @ (ref.r - x)  # type: ignore[no-any-return]
+    return ref.ddr + Kd @ (ref.dr - dx) + Kp @ (task_error(ref.r, x) if e is None else e)  # type: ignore[no-any-return]
 
 
 def null_space_law(N: Array, Ndot: Array, dphi: Array, ddphi: Array, dq: Array, Kn: Array) -> Array:
@@ -230,10 +285,11 @@ def velocity_law(Jpinv: Array, N: Array, ref: Reference, x: Array, Kp: Array) ->
 
         \\dot q_c = J^\\# (\\dot x_r + K_p e) + N \\dot\\phi, \\qquad e = r - x
 
-    With perfect joint velocity tracking (q̇ = q̇_c) the task error obeys ė = −K_p e.
+    With perfect joint velocity tracking (q̇ = q̇_c) the task error obeys ė = −K_p e (e of
+    :func:`task_error`; a pose task's ṙ is the desired [ṗ; ω]).
 
     Returns:
         q̇_c (n,).
     """
     dphi = ref.dphi if ref.dphi is not None else np.zeros(N.shape[0])
-    return Jpinv @ (ref.dr + Kp @ (ref.r - x)) + N @ dphi  # type: ignore[no-any-return]
+    return Jpinv @ (ref.dr + Kp @ task_error(ref.r, x)) + N @ dphi  # type: ignore[no-any-return]

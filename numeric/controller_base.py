@@ -15,7 +15,7 @@ from numpy.typing import NDArray
 from symbolic.errors import GainError, ScenarioError, StateError, WeightError
 
 from . import build
-from .control_laws import Gains, Reference, check_reference, control_acceleration, null_space_law, task_law
+from .control_laws import Gains, Reference, check_reference, control_acceleration, null_space_law, task_error, task_law
 from .model import NumericModel
 from .projectors import check_damping, check_max_condition, projection
 from .state import as_state as _state
@@ -113,10 +113,11 @@ class _AccelerationLaw:
         Hdot = None if self.weight.constant else model.Hdot(q, dq)
         P = projection(self.weight, H, J, Jdot, Hdot, self.nv, self.damping, self.max_condition)
         ref = check_reference(ref, self.m, self.n)
-        ddx_c = task_law(ref, x, J @ dq, self.Kp, self.Kd)
+        e = task_error(ref.r, x)
+        ddx_c = task_law(ref, x, J @ dq, self.Kp, self.Kd, e)
         Phi = null_space_law(P.N, P.Ndot, ref.dphi, ref.ddphi, dq, self.Kn)  # type: ignore[arg-type]
         ddq_c = control_acceleration(P.Jpinv, P.N, P.Ndot, ddx_c, Jdotdq, Phi, dq)  # type: ignore[arg-type]
-        return ddq_c, H, Cdq, g, x, ref.r - x
+        return ddq_c, H, Cdq, g, x, e
 
 
 def _generated(model: NumericModel, weight: Weight, gains: Gains, period: float, backend: str, damping: float | None, **options: Any) -> Any:

@@ -6,7 +6,7 @@ from typing import Any
 
 import numpy as np
 
-from .control_laws import Gains, Reference, check_reference, control_acceleration, null_space_law, task_law
+from .control_laws import Gains, Reference, check_reference, control_acceleration, null_space_law, task_error, task_law
 from .controller_base import Array, Command, _AccelerationLaw, _as_weight, _state
 from .model import NumericModel
 from .projectors import MAX_CONDITION, generalized_inverse, null_space_projector_dot
@@ -67,14 +67,15 @@ class FixedArmController:
         ref = check_reference(ref, law.m, n)
         dqt = dq0[nv:]
         assert ref.dphi is not None and ref.ddphi is not None
-        ddx_c = task_law(ref, x, Jt @ dqt, law.Kp, law.Kd)
+        e = task_error(ref.r, x)
+        ddx_c = task_law(ref, x, Jt @ dqt, law.Kp, law.Kd, e)
         Phi = null_space_law(N, Ndot, ref.dphi[nv:], ref.ddphi[nv:], dqt, self._Kn_t)
         ddq_t = control_acceleration(Jpinv, N, Ndot, ddx_c, Jdotdq, Phi, dqt)
         tau = np.zeros(n)
         tau[nv:] = Ht @ ddq_t + Cdq[nv:] + g[nv:]
         ddq_c = np.zeros(n)
         ddq_c[nv:] = ddq_t
-        return Command(tau, np.zeros(nv), ref.r - x, x, ddq_c)
+        return Command(tau, np.zeros(nv), e, x, ddq_c)
 
     def reset(self, q: Any, dq: Any) -> None:
         """Nothing to reset: the fixed arm's torque control has no state."""

@@ -8,7 +8,7 @@ import numpy as np
 
 from symbolic.errors import GainError, StateError
 
-from .control_laws import Gains, Reference, check_reference, velocity_law
+from .control_laws import Gains, Reference, check_reference, task_error, velocity_law
 from .controller_base import Array, Command, _AccelerationLaw, _as_weight, _check_options, _positive, _state
 from .model import NumericModel
 from .projectors import MAX_CONDITION, projection
@@ -54,7 +54,7 @@ class VelocityController:
         H, _, _, x, J, _ = law.model.terms(q, np.zeros(law.n))
         P = projection(law.weight, H, J, None, None, law.nv, law.damping, law.max_condition)
         ref = check_reference(ref, law.m, law.n)
-        return velocity_law(P.Jpinv, P.N, ref, x, law.Kp), x, ref.r - x
+        return velocity_law(P.Jpinv, P.N, ref, x, law.Kp), x, task_error(ref.r, x)
 
     def command(self, q: Any, ref: Reference) -> Array:
         """The joint velocity command q̇_c of Eq. 23 (n,) at configuration q."""
