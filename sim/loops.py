@@ -135,6 +135,7 @@ def generic_loop(plant: Plant, ctrl: Any, R: Array, dR: Array, ddR: Array, steps
     dphi = rep.dphi
     hypot = math.hypot
     step_ctrl, step_plant = ctrl.step, plant.step
+    pose = R.shape[1] == 6  # a pose task's error metrics are of its position part (metres)
     k = 0
     try:
         for k in range(steps):
@@ -143,7 +144,7 @@ def generic_loop(plant: Plant, ctrl: Any, R: Array, dR: Array, ddR: Array, steps
             ref = Reference(R[k], dR[k], ddR[k], dphi, None)
             cmd = step_ctrl(q, dq, ref)
             e = cmd.e
-            en = hypot(*e)  # ‖e‖ over the task's m entries (x, y on a planar task)
+            en = hypot(*e[:3]) if pose else hypot(*e)  # ‖e‖ over the task's entries (x, y on a planar task)
             out.sum_e += en
             if en > out.max_e:
                 out.max_e = en

@@ -87,8 +87,11 @@ def aiae(t: Array, e: Array) -> float:
 
 
 def error_norm(e: Array) -> Array:
-    """‖e‖ of each row of a (K, m) error series: x, y of a planar task, x, y, z of a spatial position task."""
+    """‖e‖ of each row of a (K, m) error series: x, y of a planar task, x, y, z of a spatial position task,
+    the position part of a pose task's [e_p; e_o] (metres; its orientation error is reported apart)."""
     e = np.asarray(e, dtype=float)
+    if e.shape[-1] == 6:
+        e = e[..., :3]
     # np.hypot for two columns (the planar figures, bit for bit as they always were); its third
     # argument would be its output, so three columns take the norm.
     return np.hypot(*e.T) if e.shape[-1] == 2 else np.linalg.norm(e, axis=-1)  # type: ignore[no-any-return]

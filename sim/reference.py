@@ -33,7 +33,7 @@ def smoothstep(u: Array) -> tuple[Array, Array, Array]:
 
 
 def reference_trajectory(scenario: Scenario, tool0: Array, t: Array) -> tuple[Array, Array, Array]:
-    """r, ṙ, r̈ (each (len(t), m)) of the scenario's reference for an initial tool point (m = 2 or 3).
+    """r, ṙ, r̈ (each (len(t), m)) of the scenario's reference for an initial tool point (m = 2, 3 or 6).
 
     A circle's phase θ(t) has θ̇ = ω s(t / T_r) (ω = 2π/period, s the quintic smoothstep, T_r
     the ramp), so θ = ω T_r (2.5u⁴ − 3u⁵ + u⁶) during the ramp (u = t/T_r) and ω (t − T_r/2)
@@ -49,10 +49,16 @@ def reference_trajectory(scenario: Scenario, tool0: Array, t: Array) -> tuple[Ar
     A hold moves from the tool by ``offset`` along the smoothstep over its ramp.
 
     A spatial tool point (x, y, z) gets the same reference in the horizontal plane at its start
-    height: the circle lies in that plane, a hold's offset is horizontal, z stays put.
+    height: the circle lies in that plane, a hold's offset is horizontal, z stays put. A pose
+    task's x = [p; φ] holds its start orientation φ (ṙ, r̈: zero angular velocity and acceleration).
     """
     tool0 = np.asarray(tool0, dtype=float)
     t = np.asarray(t, dtype=float)
+    if tool0.shape == (6,):
+        point = reference_trajectory(scenario, tool0[:3], t)
+        held = (np.tile(tool0[3:], (len(t), 1)), np.zeros((len(t), 3)), np.zeros((len(t), 3)))
+        r, dr, ddr = (np.hstack([a, b]) for a, b in zip(point, held))
+        return r, dr, ddr
     if tool0.shape == (3,):
         flat = reference_trajectory(scenario, tool0[:2], t)
         height = (np.full(len(t), tool0[2]), np.zeros(len(t)), np.zeros(len(t)))

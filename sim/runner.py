@@ -33,7 +33,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from numeric.control_laws import Gains
+from numeric.control_laws import Gains, task_error
 from numeric.controllers import controller_model, make_controller
 from symbolic.errors import ScenarioError
 from symbolic.robot import RobotSpec, load_robot
@@ -174,6 +174,9 @@ class SimResult:
             "max_condition": self.max_condition,
             "plausibility": self.plausibility,
         })
+        if self.e.shape[1] == 6:  # a pose task: the errors above are of the position; the orientation's here
+            norms = np.linalg.norm(self.e[:, 3:], axis=1)
+            out["max_orientation_error_rad"] = float(np.nanmax(norms)) if np.isfinite(norms).any() else math.nan
         if self.controller == "velocity":
             out["velocity_loops"] = sc.velocity_loops
             out["velocity_loop_hz"] = (sc.arm_servo.bandwidth_hz if sc.arm_servo is not None else None) \
@@ -398,8 +401,8 @@ def run_scenario(scenario: "str | Scenario", controller: str, robot: "str | Robo
     if not out.diverged:
         # The state after the last step closes the series.
         x_end = plant.tool
-        e_end = R[out.k_done] - x_end
-        final_e = float(np.hypot(*e_end)) if len(e_end) == 2 else math.hypot(*e_end)
+        e_end = task_error(R[out.k_done], x_end)
+        final_e = float(np.hypot(*e_end)) if len(e_end) == 2 else math.hypot(*e_end[:3])
         out.max_e = max(out.max_e, final_e)
         rec.record(out.k_done * dt, plant.q, plant.dq, x_end, R[out.k_done], e_end, plant.force_magnitude,
                    rec.data["cmd"][max(rec.i - 1, 0)], plant.data.qfrc_actuator, rep.dphi)

@@ -442,8 +442,7 @@ def check_robot(scenario: "Scenario", spec: Any) -> None:
     """Refuse a scenario that makes no sense on a robot, naming what does.
 
     A spatial robot (a URDF/MJCF description) runs every scenario but those of :data:`_PLANAR_ONLY`,
-    and none with a sonar or obstacles; its task must be ``position`` or ``planar`` (a ``pose``
-    task's orientation error is not tracked by the scenarios yet).
+    and none with a sonar or obstacles. A ``pose`` task holds the tool's start orientation.
 
     Raises:
         ScenarioError: naming the scenario, the robot, why, and what it can run.
@@ -457,9 +456,6 @@ def check_robot(scenario: "Scenario", spec: Any) -> None:
     if why is not None:
         raise ScenarioError(f"scenario {scenario.name!r} does not run on the spatial robot {spec.name!r}: {why}; "
                             f"it runs {', '.join(ok)}")
-    if spec.task == "pose":
-        raise ScenarioError(f"robot {spec.name!r} has a 'pose' task (m = 6): the scenarios track a tool point, not an "
-                            "orientation; give the robot file task = 'position' (or 'planar')")
 
 
 def spatial_scenario(scenario: Scenario, options: Mapping[str, Any]) -> tuple[Scenario, dict[str, Any]]:

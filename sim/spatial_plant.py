@@ -115,8 +115,6 @@ class SpatialPlant(Plant):
             raise ScenarioError("a velocity-servoed arm needs a velocity-servoed platform (the velocity controller)")
         if obstacles or sonar is not None:
             raise ScenarioError(f"obstacles and the sonar ring are modelled for planar robots only, not for {spec.name!r}")
-        if spec.task == "pose":
-            raise ScenarioError(f"robot {spec.name!r} has a 'pose' task; the spatial plant tracks 'position' and 'planar' tasks")
         self.control_rate_hz, self.substeps = float(control_rate_hz), substeps
         self.platform_mode, self.arm_mode, self.servo, self.arm_servo = platform, arm, servo, arm_servo
         self.dt = 1.0 / control_rate_hz
@@ -305,7 +303,13 @@ class SpatialPlant(Plant):
 
     @property
     def tool(self) -> Array:
-        """The task's tool point of the current state: (x, y, z) for a 'position' task, (x, y) for 'planar' (a copy)."""
+        """The task's x of the current state (a copy): (x, y) for a 'planar' task, (x, y, z) for 'position',
+        [p; φ] for 'pose' (φ the rotation vector of the tool site's orientation, as the model's x)."""
+        if self.m == 6:
+            from numeric.orientation import rotation_vector
+
+            R = self.data.site_xmat[self._tool_site].reshape(3, 3)
+            return np.concatenate([self._site_xpos[self._tool_site], rotation_vector(R)])
         return self._site_xpos[self._tool_site, : self.m].copy()
 
     def site(self, name: str) -> Array:

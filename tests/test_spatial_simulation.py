@@ -145,14 +145,9 @@ def test_a_force_on_a_named_body_of_the_description_acts() -> None:
         run_scenario("segment-force", "torque", "panda-on-base", duration_s=0.1, force_point="no_such_link")
 
 
-def test_scenarios_that_make_no_sense_on_a_spatial_robot_are_refused_naming_what_runs(tmp_path: Path) -> None:
+def test_scenarios_that_make_no_sense_on_a_spatial_robot_are_refused_naming_what_runs() -> None:
     with pytest.raises(ScenarioError, match="obstacles.*runs slow-circle, fast-circle"):
         run_scenario("obstacles", "combined", "panda-on-base")
-    robot = tmp_path / "ur5-pose.toml"
-    robot.write_text(f'name = "ur5-pose"\ndescription = "{UR5_MJCF}"\ntool = "tool"\ntask = "pose"\n'
-                     'velocity = ["base_x", "base_y", "base_yaw"]\n')
-    with pytest.raises(ScenarioError, match="'pose' task"):
-        run_scenario("slow-circle", "combined", str(robot))
     with pytest.raises(ScenarioError, match="m = 2"):
         run_scenario("slow-circle", "combined", "ur5-on-base", backend="generated", duration_s=0.1)
 
@@ -203,3 +198,39 @@ def test_the_initial_configuration_is_inside_the_limits_and_puts_the_tool_ahead_
         sv = np.linalg.svd(load_model(robot).J(q0)[:, spec.nv:], compute_uv=False)
         assert sv[-1] / sv[0] > 0.2, f"{robot}: the arm starts near a singularity ({sv})"
         assert math.isfinite(kin.reach) and 0.5 < kin.reach < 1.5
+
+
+#: A pose task's orientation error bound (rad): the tracking bound at the arm's ~1 m reach.
+ORIENTATION_BOUND_RAD = TRACKING_BOUND_M / 1.0
+
+
+def test_a_pose_tasks_error_is_the_rotation_from_the_tool_to_the_reference() -> None:
+    from numeric.control_laws import task_error
+    from numeric.orientation import orientation_error, rotation_from_vector
+
+    rng = np.random.default_rng(3)
+    for i in range(2000):
+        a, b = (v * rng.uniform(0, 3.0) / np.linalg.norm(v) for v in rng.normal(size=(2, 3)))
+        if i % 3 == 0:
+            b = a + 1e-9 * rng.normal(size=3)  # next to the reference
+        if i % 3 == 1:
+            a = 1e-10 * a  # near the identity
+        r, x = np.r_[1.0, 2.0, 3.0, a], np.r_[0.5, 2.5, 3.0, b]
+        e = task_error(r, x)
+        assert e[:3] == pytest.approx([0.5, -0.5, 0.0])
+        oracle = orientation_error(rotation_from_vector(a), rotation_from_vector(b))
+        assert np.linalg.norm(e[3:] - oracle) < 1e-13, (a, b)
+
+
+@pytest.mark.parametrize("controller", ("velocity", "combined"))
+def test_a_pose_task_holds_the_start_orientation_while_tracking_the_circle(tmp_path: Path, controller: str) -> None:
+    robot = tmp_path / "ur5-pose.toml"
+    robot.write_text(f'name = "ur5-pose"\ndescription = "{UR5_MJCF}"\ntool = "tool"\ntask = "pose"\n'
+                     'velocity = ["base_x", "base_y", "base_yaw"]\n')
+    r = run_scenario("slow-circle", controller, str(robot), **SHORT_CIRCLE)
+    out = r.to_json()
+    assert r.stop_reason is None and r.e.shape[1] == 6
+    assert float(np.max(np.linalg.norm(r.x[:, :3] - r.x[0, :3], axis=1))) > 0.1
+    assert np.ptp(r.x[:, 3:], axis=0).max() < ORIENTATION_BOUND_RAD  # the orientation is held
+    assert out["max_error_m"] < TRACKING_BOUND_M  # of the position
+    assert out["max_orientation_error_rad"] < ORIENTATION_BOUND_RAD
