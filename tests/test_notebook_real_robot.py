@@ -10,3 +10,4 @@ def test_notebook_06_real_robot_runs_and_its_claims_hold():
     assert "locked: ('panda_finger_joint1', 'panda_finger_joint2')" in text
     assert "largest relative difference over 200 states" in text
     assert "k_n >" in text
+    assert "slow circle, errors about the same" in text and "fast circle, velocity much worse" in text
