@@ -195,7 +195,12 @@ def _plausibility(inp: ReportInputs, name: str) -> list[str]:
     from .scenarios import SCENARIOS
 
     some = next((r for k, r in inp.runs.items() if k.split("/")[0] == name and not isinstance(r, RunFailure)), None)
-    return list(some.plausibility) if some is not None else SCENARIOS[name].plausibility()
+    notes = list(some.plausibility) if some is not None else SCENARIOS[name].plausibility()
+    if inp.robot != "paper":  # a robot's own remarks differ from run to run (its limits met): each named by its run
+        own = SCENARIOS[name].plausibility()
+        notes = own + [f"`{k}`: {n}" for k, r in inp.runs.items() if k.split("/")[0] == name and not isinstance(r, RunFailure)
+                       for n in r.plausibility if n not in own]
+    return notes
 
 
 def _claims_section(inp: ReportInputs, shared: _Shared) -> list[str]:

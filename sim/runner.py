@@ -49,7 +49,7 @@ from .scenarios import (Scenario, apply_options, check_controller, check_robot, 
                         spatial_scenario)
 from .spatial_plant import SpatialPlant
 from .spatial_robot import initial_configuration as spatial_initial_configuration
-from .spatial_robot import is_spatial, kinematics, normal_direction
+from .spatial_robot import is_spatial, kinematics, limit_remarks, normal_direction
 
 __all__ = ["RUN_MAX_CONDITION", "RUN_OPTIONS", "SimResult", "arm_servo_for", "build_plant", "run_scenario"]
 
@@ -443,7 +443,9 @@ def run_scenario(scenario: "str | Scenario", controller: str, robot: "str | Robo
         force=series["force"], platform_command=series["cmd"], actuation=series["actuation"], dphi=series["dphi"], v=v,
         diverged=out.diverged, stop_reason=out.stop_reason, warnings=plant.warnings(),
         wall_s=wall_s, realtime_factor=sim_s / wall_s if wall_s > 0 else math.inf,
-        backend="generated" if generated else "numpy", circle_centre=centre, plausibility=sc.plausibility(),
+        backend="generated" if generated else "numpy", circle_centre=centre,
+        plausibility=sc.plausibility() + (limit_remarks(spec, series["t"], series["q"], series["actuation"])  # type: ignore[arg-type]
+                                          if spatial else []),
         walls=plant.walls, obstacles=plant.obstacles, forces=plant.forces,
         warning_messages=list(plant.messages), max_condition=max_condition, platform_pose=pose,
     )

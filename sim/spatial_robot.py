@@ -33,7 +33,8 @@ if TYPE_CHECKING:
 
     from symbolic.spatial.spec import SpatialSpec
 
-__all__ = ["ForcePoint", "SpatialKinematics", "force_points", "initial_configuration", "is_spatial", "kinematics"]
+__all__ = ["ForcePoint", "SpatialKinematics", "force_points", "initial_configuration", "is_spatial", "kinematics",
+           "limit_remarks"]
 
 Array = NDArray[np.float64]
 
@@ -266,6 +267,39 @@ def initial_configuration(spec: "SpatialSpec", reach: float = 0.5) -> Array:
             f"({reach * kin.reach:.3g} m) ahead of the arm's root (left {err:.3g} m off); choose another reach or pass q0"
         )
     return q
+
+
+def limit_remarks(spec: "SpatialSpec", t: Array, q: Array, actuation: Array) -> list[str]:
+    """What a run asked beyond the robot's description: joints at their limits, motors at their effort limits.
+
+    A real arm's joints have ranges and its motors peak torques (MuJoCo keeps both from the
+    description: soft joint-limit constraints, each joint's ``actuatorfrcrange``); the controllers
+    know neither, so a run that meets them is no longer the paper's law on an ideal arm, and one
+    that diverges after meeting them diverged there. Each remark names the joints, how many
+    recorded samples and when it first happened.
+    """
+    kin = kinematics(spec)
+    model, names = kin.model, spec.joint_names
+    out = []
+    finite: NDArray[np.bool_] = np.asarray(np.isfinite(q).all(axis=1))
+    with np.errstate(invalid="ignore"):
+        at_limit = finite[:, None] & ((q <= kin.lower) | (q >= kin.upper))
+    if at_limit.any():
+        hit = [names[j] for j in np.flatnonzero(at_limit.any(axis=0))]
+        first = float(t[np.flatnonzero(at_limit.any(axis=1))[0]])
+        depth = float(np.nanmax(np.where(at_limit, np.maximum(kin.lower - q, q - kin.upper), np.nan)))
+        out.append(f"beyond this robot: joint(s) {', '.join(hit)} reached their limits (first at t = {first:.4g} s, up to "
+                   f"{depth:.3g} rad past them, held by MuJoCo's soft limit constraint) in {int(at_limit.any(axis=1).sum())} "
+                   f"of {len(t)} recorded samples; the controllers do not know the limits")
+    peak = np.array([model.jnt_actfrcrange[j][1] if model.jnt_actfrclimited[j] else np.inf for j in kin.joint_ids])
+    with np.errstate(invalid="ignore"):
+        saturated = finite[:, None] & (np.abs(actuation) >= (1 - 1e-9) * peak)
+    if saturated.any():
+        hit = [names[j] for j in np.flatnonzero(saturated.any(axis=0))]
+        first = float(t[np.flatnonzero(saturated.any(axis=1))[0]])
+        out.append(f"beyond this robot: the motors of {', '.join(hit)} saturated at the description's effort limits (first "
+                   f"at t = {first:.4g} s) in {int(saturated.any(axis=1).sum())} of {len(t)} recorded samples")
+    return out
 
 
 def force_points(spec: "SpatialSpec") -> dict[str, ForcePoint]:

@@ -52,6 +52,7 @@ def test_every_controller_tracks_a_short_circle_on_a_spatial_robot(robot: str, c
     assert moved > 0.1, f"the tool moved only {moved:.3g} m: no circle was tracked"
     assert np.ptp(r.x[:, 2]) < 1e-3  # a horizontal circle at the tool's start height
     assert m.max_error_m < TRACKING_BOUND_M, f"{robot}/{controller}: largest error {1e3 * m.max_error_m:.3g} mm"
+    assert r.plausibility == [], r.plausibility  # within the description's joint and effort limits
     if controller == "fixed":
         assert m.platform_travel_m < 1e-3  # the platform is held
     # The same fields as the paper robot's run.
@@ -134,6 +135,14 @@ def test_the_wall_scenario_makes_contact_on_a_spatial_robot(controller: str) -> 
     # The force is the wall's spring: k times how deep the tool is in it.
     depth = max(wall.penetration(p) for p in r.x)
     assert r.metrics.max_wall_force_n == pytest.approx(wall.stiffness * depth, rel=0.05)
+
+
+def test_a_run_beyond_the_descriptions_effort_limits_says_so() -> None:
+    """Pressing 5 cm into the wall under velocity control asks the Panda's 12 N m wrist for more than it has."""
+    r = run_scenario("wall", "velocity", "panda-on-base", duration_s=1.0)
+    remarks = [p for p in r.plausibility if "effort limits" in p]
+    assert len(remarks) == 1 and "panda_joint6" in remarks[0], r.plausibility
+    assert r.to_json()["plausibility"] == r.plausibility
 
 
 def test_a_force_on_a_named_body_of_the_description_acts() -> None:
