@@ -75,7 +75,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     g.add_argument("--limits", action="store_true", default=None, help="apply the XR4000 speed/acceleration limits")
     g.add_argument("--arm-servo-bandwidth", type=float, help="arm joint servo bandwidth under velocity control (Hz)")
     g.add_argument("--force", type=float, help="magnitude of the scenario's external forces (N)")
-    g.add_argument("--force-point", help="where the external force acts: platform, tool, seg<k>")
+    g.add_argument("--force-point", help="where the external force acts: platform, tool, seg<k> (or, on a spatial robot, "
+                                         "a body of its description)")
     g.add_argument("--wall-stiffness", type=float, help="stiffness of the scenario's walls (N/m)")
     g.add_argument("--sonar-noise", type=float, help="sonar range noise, standard deviation (m)")
     r = p.add_argument_group("run options")
