@@ -69,13 +69,13 @@ def _name(labels: Mapping[str, str] | None, key: str) -> str:
     return labels.get(key, key) if labels else key
 
 
-def sample_floats(n: int) -> int:
+def sample_floats(n: int, m: int = 2, nv: int = 3) -> int:
     """Floats of one recorded sample on a robot of n joints (:data:`sim.loops.Recorder.KEYS`).
 
-    t and the force (1 each), x, r, e (2 each), the platform command (3), and q, q̇, the
-    actuation and φ̇ (n each).
+    t and the force (1 each), x, r, e (m each: 2 on the planar robot), the platform command (nv:
+    3), and q, q̇, the actuation and φ̇ (n each).
     """
-    return 11 + 4 * n
+    return 2 + 3 * m + nv + 4 * n
 
 
 def control_steps(scenario: Scenario) -> int:
@@ -152,12 +152,17 @@ def record_every(scenario: Scenario, record_hz: float | None = None) -> int:
     return max(1, int(round(scenario.rate_hz / float(record_hz))))
 
 
-def run_bytes(scenario: Scenario, n: int | None = None, every: int | None = None) -> int:
-    """Bytes a run preallocates: its reference, delay line and (given n and every) recording."""
+def run_bytes(scenario: Scenario, n: int | None = None, every: int | None = None, m: int = 2, nv: int = 3) -> int:
+    """Bytes a run preallocates: its reference, delay line and (given n and every) recording.
+
+    ``m`` and ``nv`` are the task's and the velocity joints' counts (the planar robot's 2 and 3 by
+    default): a task of m entries takes 1 + 6 m reference floats a step (:data:`REFERENCE_FLOATS` at m = 2).
+    """
     steps = control_steps(scenario)
-    out = (steps + 1) * 8 * REFERENCE_FLOATS + scenario.servo.delay_steps * DELAY_SAMPLE_BYTES
+    reference = REFERENCE_FLOATS + 6 * (m - 2)
+    out = (steps + 1) * 8 * reference + scenario.servo.delay_steps * (DELAY_SAMPLE_BYTES + 8 * (nv - 3))
     if n is not None and every is not None:
-        out += (steps // every + 2) * 8 * sample_floats(n)
+        out += (steps // every + 2) * 8 * sample_floats(n, m, nv)
     return out
 
 
@@ -229,7 +234,7 @@ def check_run(scenario: Scenario, spec: RobotSpec, run: Mapping[str, Any], label
             raise ScenarioError(f"option {name['force_point']}: {shown!r} is not on robot {spec.name!r} "
                                 f"({spec.nt} arm links); valid: {', '.join(points)}")
     every = record_every(scenario, None if record_hz is None else float(record_hz))
-    need = run_bytes(scenario, spec.n, every)
+    need = run_bytes(scenario, spec.n, every, spec.m, spec.nv)
     if need > MAX_RUN_BYTES:
         raise ScenarioError(
             f"the run would preallocate {need / 2**30:.3g} GiB ({control_steps(scenario)} control steps, a sample "

@@ -72,6 +72,9 @@ class ForcePoint:
 class SpatialKinematics:
     """MuJoCo's kinematics of a spatial robot's plant, for drawing, metrics and claims (no dynamics).
 
+    One ``MjData`` serves every call, so one object must not be used from several threads at
+    once (as a :class:`numeric.model.NumericModel`); :func:`kinematics` keeps one per process.
+
     Args:
         spec: the robot.
     """
