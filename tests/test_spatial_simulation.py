@@ -59,6 +59,14 @@ def test_every_controller_tracks_a_short_circle_on_a_spatial_robot(robot: str, c
     assert list(r.to_json()) == list(run_scenario("slow-circle", controller, duration_s=0.01).to_json())
 
 
+@pytest.mark.parametrize("weight", ("identity", "inertia", "scaled", "selection"))
+def test_every_weight_runs_the_combined_and_velocity_controllers_on_a_spatial_robot(weight: str) -> None:
+    for controller in ("combined", "velocity"):
+        r = run_scenario("slow-circle", controller, "panda-on-base", radius=0.15, duration_s=0.8, weight=weight)
+        assert r.stop_reason is None and r.scenario_record.weight == weight
+        assert r.metrics.max_error_m < TRACKING_BOUND_M
+
+
 @pytest.mark.parametrize("robot", ROBOTS)
 def test_mujoco_plant_and_toolkit_model_agree_at_the_start_state(robot: str) -> None:
     import mujoco
