@@ -26,7 +26,7 @@ from .backend import Backend
 from .chain import chain
 from .robot import RobotSpec
 
-__all__ = ["Lagrangian", "lagrangian"]
+__all__ = ["Lagrangian", "christoffel_matrix", "lagrangian"]
 
 Matrix = list[list[Any]]
 
@@ -68,6 +68,36 @@ def _sum(b: Backend, terms: Sequence[Any]) -> Any:
     for t in terms[1:]:
         total = total + t
     return total
+
+
+def christoffel_matrix(b: Backend, dH: Any, dq: Sequence[Any], n: int) -> Matrix:
+    """C_ij = Σ_k ½(∂H_ij/∂q_k + ∂H_ik/∂q_j − ∂H_jk/∂q_i) q̇_k from dH[k][i][j] = ∂H_ij/∂q_k.
+
+    ``dH`` maps each k to an (n, n) nested list (a dict of only the k H depends on is fine, as
+    long as every k in range(n) is present); structural zeros are left out of the sums.
+    """
+
+    def christoffel(i: int, j: int, k: int) -> Any:
+        parts = [dH[k][i][j], dH[j][i][k]]
+        pos = [p for p in parts if not b.is_zero(p)]
+        neg = dH[i][j][k]
+        total = _sum(b, pos) if pos else None
+        if not b.is_zero(neg):
+            total = -neg if total is None else total - neg
+        return None if total is None else total / 2
+
+    C: Matrix = []
+    for i in range(n):
+        row = []
+        for j in range(n):
+            terms = []
+            for k in range(n):
+                gam = christoffel(i, j, k)
+                if gam is not None:
+                    terms.append(gam * dq[k])
+            row.append(_sum(b, terms))
+        C.append(row)
+    return C
 
 
 def lagrangian(spec: RobotSpec, q: Sequence[Any], dq: Sequence[Any], b: Backend) -> Lagrangian:
@@ -140,26 +170,7 @@ def lagrangian(spec: RobotSpec, q: Sequence[Any], dq: Sequence[Any], b: Backend)
                 for j in range(i):
                     dH[k][i][j] = dH[k][j][i]
 
-    def christoffel(i: int, j: int, k: int) -> Any:
-        parts = [dH[k][i][j], dH[j][i][k]]
-        pos = [p for p in parts if not b.is_zero(p)]
-        neg = dH[i][j][k]
-        total = _sum(b, pos) if pos else None
-        if not b.is_zero(neg):
-            total = -neg if total is None else total - neg
-        return None if total is None else total / 2
-
-    C: Matrix = []
-    for i in range(n):
-        row = []
-        for j in range(n):
-            terms = []
-            for k in range(n):
-                gam = christoffel(i, j, k)
-                if gam is not None:
-                    terms.append(gam * dq[k])
-            row.append(_sum(b, terms))
-        C.append(row)
+    C = christoffel_matrix(b, dH, dq, n)
     Hdot: Matrix = [
         [_sum(b, [dH[k][i][j] * dq[k] for k in active if not b.is_zero(dH[k][i][j])]) for j in range(n)]
         for i in range(n)

@@ -31,7 +31,7 @@ from __future__ import annotations
 from typing import Any, Sequence
 
 from ..backend import Backend
-from ..lagrangian import Lagrangian
+from ..lagrangian import Lagrangian, christoffel_matrix
 from .chain import _mul, _sum, matvec, spatial_chain
 from .recursive import rotation_vector
 from .spec import SpatialSpec
@@ -126,23 +126,7 @@ def spatial_lagrangian(spec: SpatialSpec, q: Sequence[Any], dq: Sequence[Any], b
 
     g = [_sum(b, t) for t in g_terms]
 
-    def christoffel(i: int, j: int, k: int) -> Any:
-        total = _sum(b, [dH[k][i][j], dH[j][i][k]])
-        if not b.is_zero(dH[i][j][k]):
-            total = total - dH[i][j][k]
-        return None if b.is_zero(total) else total / 2
-
-    C: Matrix = []
-    for i in range(n):
-        row = []
-        for j in range(n):
-            terms = []
-            for k in range(n):
-                gam = christoffel(i, j, k)
-                if gam is not None:
-                    terms.append(gam * dq[k])
-            row.append(_sum(b, terms))
-        C.append(row)
+    C = christoffel_matrix(b, dH, dq, n)
     Hdot = [[_sum(b, [_mul(b, dH[k][i][j], dq[k]) for k in range(n)]) for j in range(n)] for i in range(n)]
     if spec.task == "pose":
         x = list(ch.tool_p) + rotation_vector(b, ch.tool_R)
