@@ -334,9 +334,18 @@ def model_numpy_source(model: SymbolicModel) -> str:
     printer = _MathPrinter({"fully_qualified_modules": False, "standard": "python3"})
     qn = [str(s) for s in model.q]
     dqn = [str(s) for s in model.dq]
+    rename: dict[sp.Symbol, sp.Symbol] = {}
+    if model.spec.kind == "spatial":
+        # A spatial robot's joint names come from its URDF/MJCF: they must never be printed as
+        # code (a name could close the docstring or be no identifier). Its symbols are printed
+        # as q_0 … and dq_0 …, the file's names listed only as safe labels.
+        qn, dqn = [f"q_{i}" for i in range(model.n)], [f"dq_{i}" for i in range(model.n)]
+        rename = {old: sp.Symbol(new, real=True) for old, new in zip([*model.q, *model.dq], [*qn, *dqn])}
+    named = ", ".join(_joint_labels(model)) if rename else None
     banner = banner_lines(model.spec.name, model.spec.content_hash, f"SymPy {safe_label(sp.__version__)}")
     lines = ['"""'] + banner + [
         "",
+        *([f"Joints, in q order: {named}."] if named else []),
         f"q = [{', '.join(qn)}], dq = [{', '.join(dqn)}]. Every function returns NumPy arrays;",
         "inputs are checked by numeric.load_model, not here.",
         '"""',
@@ -350,7 +359,7 @@ def model_numpy_source(model: SymbolicModel) -> str:
     ]
     for spec in MODEL_FUNCTIONS(model.n, model.m, rotation=has_rotation(model.spec)):
         outs = _model_outputs(model, spec.name)
-        exprs = [sp.Matrix(outs[o]) for o, _, _ in spec.outputs]
+        exprs = [sp.Matrix(outs[o]).xreplace(rename) for o, _, _ in spec.outputs]
         flat = [e for M in exprs for e in M]
         used = set().union(*(e.free_symbols for e in flat)) if flat else set()
         replacements, reduced = sp.cse(flat, symbols=sp.numbered_symbols("t"), order="none")
@@ -380,14 +389,18 @@ def model_numpy_source(model: SymbolicModel) -> str:
     return "\n".join(lines) + "\n"
 
 
+def _joint_labels(model: SymbolicModel) -> list[str]:
+    """The joint names as :func:`safe_label` makes them: the only form they take in generated code."""
+    return [safe_label(name) for name in model.spec.joint_names]
+
+
 def _numpy_source_from_casadi(model: SymbolicModel) -> str:
     from .casadi_python import MATH_NAMES, python_function
 
-    qn = [str(s) for s in ca.vertsplit(model.q)]
     banner = banner_lines(model.spec.name, model.spec.content_hash, f"CasADi {safe_label(_version('casadi'))}")
     lines = ['"""'] + banner + [
         "",
-        f"q = [{', '.join(qn)}] (dq: their speeds). Printed instruction by instruction from the",
+        f"q = [{', '.join(_joint_labels(model))}] (dq: their speeds). Printed instruction by instruction from the",
         "CasADi graphs the C file is generated from. Inputs are checked by numeric.load_model.",
         '"""',
         "",

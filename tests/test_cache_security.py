@@ -331,3 +331,39 @@ def test_both_backends_refuse_inputs_that_overflow_the_model_with_one_error(scal
             model.terms(q, q * scale)
         messages.append(str(info.value))
     assert messages[0] == messages[1]
+
+
+SMALL_URDF = """<robot name="r">
+  <link name="root"><inertial><mass value="2"/><inertia ixx="0.02" ixy="0" ixz="0" iyy="0.03" iyz="0" izz="0.04"/></inertial></link>
+  <link name="a"><inertial><origin xyz="0.1 0 0"/><mass value="1.2"/><inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial></link>
+  <link name="TIP"><inertial><origin xyz="0.1 0 0"/><mass value="0.7"/><inertia ixx="0.004" ixy="0" ixz="0" iyy="0.003" iyz="0" izz="0.005"/></inertial></link>
+  <joint name="j1" type="revolute"><parent link="root"/><child link="a"/><axis xyz="0 0 1"/><limit lower="-3" upper="3" effort="1" velocity="1"/></joint>
+  <joint name="J2" type="revolute"><parent link="a"/><child link="TIP"/><origin xyz="0.2 0 0"/><axis xyz="0 1 0"/><limit lower="-2" upper="2" effort="1" velocity="1"/></joint>
+</robot>"""
+
+
+@pytest.mark.parametrize("index", [2, 3, 0, 1, 4])
+def test_hostile_joint_and_link_names_of_a_urdf_never_reach_generated_code_nor_run(tmp_path, private_cache, index):
+    """The names of a spatial robot come from its description: the same payloads, as a joint's and
+    the tool link's names, must not reach either generator's text (docstrings list safe labels;
+    SymPy's module prints positional symbols q_0 …), and nothing runs."""
+    from xml.sax.saxutils import quoteattr
+
+    marker = tmp_path / MARK
+    evil = _hostile_names(marker)[index]
+    xml = SMALL_URDF.replace('"J2"', quoteattr(evil)).replace('"TIP"', quoteattr(evil + "-tip"))
+    (tmp_path / "r.urdf").write_text(xml)
+    tool = json.dumps(evil + "-tip")
+    (tmp_path / "r.toml").write_text(f'name = "r"\ndescription = "r.urdf"\ntool = {tool}\nvelocity = ["j1"]\n')
+    spec = load_robot(tmp_path / "r.toml")
+    assert evil in spec.joint_names
+    sources = [model_c_source(derive(spec, "casadi")), model_numpy_source(derive(spec, "casadi")),
+               model_numpy_source(derive(spec, "sympy"))]
+    for text in sources:
+        assert evil not in text and MARK not in text
+    for text in sources[1:]:
+        compile(text, "model_numpy.py", "exec")
+    q = np.array([0.3, -0.4])
+    for backend in ("c", "numpy"):
+        assert np.isfinite(load_model(spec, backend=backend).H(q)).all()
+    assert not marker.exists()
