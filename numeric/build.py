@@ -316,11 +316,9 @@ def compile_shared(c_file: Path, so_file: Path) -> "Compilation | SplitCompilati
         obj = so_file.with_name(f".{so_file.name}.{os.getpid()}.part{part}.o")
         cmd = [cc, *flags, f"-DCC_PART={part}", "-c", "-o", str(obj), str(c_file)]
         process = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
-        parts.append(Compilation(process, obj.with_suffix(".o.tmp"), obj, cmd))
+        # tmp = target: the compiler writes its object in place (a private folder, linked below).
+        parts.append(Compilation(process, obj, obj, cmd))
         objects.append(obj)
-    # Each part's process writes its object directly; Compilation.wait only checks the return code.
-    for c in parts:
-        c.tmp = c.target
     return SplitCompilation(parts, objects, tmp, so_file, cc)
 
 

@@ -186,9 +186,7 @@ def exact_checks(model: Any, weights: dict[str, Weight], count: int = 6, seed: i
     states: list[Any] = rational_states(n, count, seed, speed)
     if spatial:
         states = [(t, dq, em.float_state(t)) for t, dq in states]
-        evals = [em.evaluate(st[0], st[1]) for st in states]
-    else:
-        evals = [em.evaluate(st[0], st[1]) for st in states]
+    evals = [em.evaluate(st[0], st[1]) for st in states]
     shared = [_shared(ev, nv) for ev in evals]
     out = []
     if not spatial:

@@ -171,10 +171,10 @@ def _model_outputs(model: SymbolicModel, name: str) -> dict[str, Any]:
 PART_MARKER = "#if !defined(CC_PART) || CC_PART == 2"
 
 
-def _shims(functions: Sequence[tuple[ca.Function, FunctionSpec]], check_outputs: bool) -> tuple[list[str], list[int]]:
+def _shims(functions: Sequence[tuple[ca.Function, FunctionSpec]], check_outputs: bool) -> tuple[list[str], dict[str, tuple[int, int]]]:
     """The ``cc_<name>`` entry points of ``functions`` and their (values in, values out)."""
     shims = ["", "/* Entry points: inputs end to end in `in`, outputs end to end (row-major) in `out`. */"]
-    sizes: list[int] = []
+    sizes: dict[str, tuple[int, int]] = {}
     for fn, spec in functions:
         offsets_in, pos = [], 0
         for i in range(fn.n_in()):
@@ -186,7 +186,7 @@ def _shims(functions: Sequence[tuple[ca.Function, FunctionSpec]], check_outputs:
             offsets_out.append(pos)
             pos += fn.numel_out(i)
         n_out = pos
-        sizes += [n_in, n_out]
+        sizes[spec.name] = (n_in, n_out)
         args = ", ".join(f"in + {o}" for o in offsets_in)
         ress = ", ".join(f"out + {o}" for o in offsets_out)
         if check_outputs:
@@ -251,11 +251,9 @@ def c_source(
     cold_fns = [f for f in functions if f[1].name in cold]
     shims, sizes = _shims(hot, check_outputs)
     cold_shims, cold_sizes = _shims(cold_fns, check_outputs)
-    by_name = dict(zip([f[1].name for f in hot] + [f[1].name for f in cold_fns],
-                       [tuple(sizes[2 * i : 2 * i + 2]) for i in range(len(hot))]
-                       + [tuple(cold_sizes[2 * i : 2 * i + 2]) for i in range(len(cold_fns))]))
+    sizes.update(cold_sizes)
     for _, spec in functions:
-        layout += list(by_name[spec.name])
+        layout += list(sizes[spec.name])
     layout_lines = [
         "/* The layout the loader checks before any call: magic, n, m, count, then (in, out) sizes. */",
         f"static const long long cc_layout_values[{len(layout)}] = {{{', '.join(str(v) for v in layout)}}};",

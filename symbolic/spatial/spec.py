@@ -275,9 +275,9 @@ def spatial_from_dict(data: Mapping[str, Any], source: str = "<dict>") -> Spatia
                 raise RobotFileError(f"{source}: top level is missing the required key {key!r}")
             continue
         top[key] = _check_spatial_value(data[key], rule, source, "top level", key)
-    for key in ("tool_offset",):
-        if key in top and not all(abs(v) <= 100 for v in top[key]):
-            raise RobotFileError(f"{source}: top level key {key!r} must have entries in [-100, 100] m, got {top[key]}")
+    offset = tuple(top.get("tool_offset", (0.0, 0.0, 0.0)))
+    if not all(abs(v) <= 100 for v in offset):
+        raise RobotFileError(f"{source}: top level key 'tool_offset' must have entries in [-100, 100] m, got {list(offset)}")
     base = None
     if "base" in top:
         raw = top["base"]
@@ -320,12 +320,12 @@ def spatial_from_dict(data: Mapping[str, Any], source: str = "<dict>") -> Spatia
         description=top["description"],
         description_path=str(path),
         tool=top["tool"],
-        tool_offset=tuple(top.get("tool_offset", (0.0, 0.0, 0.0))),  # type: ignore[arg-type]
+        tool_offset=offset,  # type: ignore[arg-type]
         task=task,
         velocity=top["velocity"],
         gravity=gravity,  # type: ignore[arg-type]
         base=base,
-        reduced=reduced.with_tool_offset(tuple(top.get("tool_offset", (0.0, 0.0, 0.0)))),
+        reduced=reduced.with_tool_offset(offset),
         description_sha256=desc.sha256,
         source=source,
         assumptions=top.get("assumptions", {}),
