@@ -16,6 +16,8 @@ __all__ = ["bench_sim_realtime"]
 
 #: The issue's target for ``sim_realtime_factor``.
 TARGET_REALTIME_FACTOR = 100.0
+#: Issue 9's target for the native loop against bare physics on the same model.
+TARGET_NATIVE_OVER_PHYSICS = 0.8
 
 
 def _physics_only(plant: Any, steps: int) -> float:
@@ -29,16 +31,29 @@ def _physics_only(plant: Any, steps: int) -> float:
     return time.perf_counter() - start
 
 
+def _physics_native(plant: Any, steps: int) -> float:
+    """Wall seconds of the same bare physics steps looped in C (:func:`sim.native.physics_steps`)."""
+    from .native import physics_steps
+
+    start = time.perf_counter()
+    physics_steps(plant, steps)
+    return time.perf_counter() - start
+
+
 def bench_sim_realtime(robot: str = "paper", duration_s: float = 10.0, repeats: int = 5) -> dict[str, Any]:
     """``sim_realtime_factor``: simulated seconds per wall second, ``large-circle`` with combined control at 1 kHz.
 
     Side by side in one run, interleaved, medians over ``repeats``:
 
-    * ``generated``: the runner's loop with the whole combined law as generated C (the default);
-    * ``numpy``: the same run with the controller's NumPy law;
-    * ``physics_only``: bare MuJoCo steps of the same plant, no controller, no Python glue:
-      the ceiling any loop could reach;
-    * ``loop_us_per_step`` and ``physics_us_per_step``: what one control period costs.
+    * ``native``: the run's periods in C (:mod:`sim.native`, the default loop);
+    * ``generated``: the same run in the reference Python loop, the law as generated C;
+    * ``numpy``: the same run with the controller's NumPy law (a fifth of the duration);
+    * ``physics_only``: bare MuJoCo steps (mj_step2 + mj_step1) of the same plant from a Python
+      loop, no controller; ``physics_native``: the same steps looped in C, the ceiling any loop
+      could reach;
+    * ``native_over_physics``: native / physics_native (issue 9's target ≥ 0.8: the law and the
+      loop's bookkeeping cost at most a quarter of the physics);
+    * ``*_us_per_step``: what one control period costs.
 
     Args:
         robot: a shipped robot's name or a robot file's path.
@@ -55,28 +70,32 @@ def bench_sim_realtime(robot: str = "paper", duration_s: float = 10.0, repeats: 
     q0 = initial_configuration(spec)
     plant = Plant(spec, q0=q0)  # the combined controller's plant: servoed platform, torque arm
     steps = int(round(duration_s * 1000))
-    gen: list[float] = []
-    num: list[float] = []
-    phys: list[float] = []
+    runs: dict[str, list[float]] = {"native": [], "generated": [], "numpy": [], "physics_only": [], "physics_native": []}
+    options = {"duration_s": duration_s, "rate_hz": 1000.0, "record_hz": 50.0}
+    run_scenario("large-circle", "combined", robot, loop="native", **dict(options, duration_s=0.1))  # compile, load
     for _ in range(repeats):
-        r = run_scenario("large-circle", "combined", robot, duration_s=duration_s, rate_hz=1000.0, record_hz=50.0)
-        gen.append(r.realtime_factor)
-        r_np = run_scenario("large-circle", "combined", robot, duration_s=duration_s / 5, rate_hz=1000.0, record_hz=50.0,
-                            backend="numpy")
-        num.append(r_np.realtime_factor)
+        runs["native"].append(run_scenario("large-circle", "combined", robot, loop="native", **options).realtime_factor)
+        runs["generated"].append(run_scenario("large-circle", "combined", robot, loop="python", **options).realtime_factor)
+        runs["numpy"].append(run_scenario("large-circle", "combined", robot, backend="numpy",
+                                          **dict(options, duration_s=duration_s / 5)).realtime_factor)
         plant.reset(q0)
-        phys.append(duration_s / _physics_only(plant, steps))
-    g, n, p = statistics.median(gen), statistics.median(num), statistics.median(phys)
+        runs["physics_only"].append(duration_s / _physics_only(plant, steps))
+        plant.reset(q0)
+        runs["physics_native"].append(duration_s / _physics_native(plant, steps))
+    med = {key: statistics.median(v) for key, v in runs.items()}
     return {
-        "generated": g,
-        "numpy": n,
-        "physics_only": p,
-        "loop_us_per_step": 1e3 / g,
-        "physics_us_per_step": 1e3 / p,
-        "generated_over_physics": g / p,
-        "target": f"generated >= {TARGET_REALTIME_FACTOR:g}",
-        "meets_target": bool(g >= TARGET_REALTIME_FACTOR),
-        "runs": {"generated": gen, "numpy": num, "physics_only": phys},
+        **med,
+        "loop_us_per_step": 1e3 / med["generated"],
+        "native_us_per_step": 1e3 / med["native"],
+        "physics_us_per_step": 1e3 / med["physics_only"],
+        "physics_native_us_per_step": 1e3 / med["physics_native"],
+        "native_over_physics": med["native"] / med["physics_native"],
+        "native_over_python_physics": med["native"] / med["physics_only"],
+        "generated_over_physics": med["generated"] / med["physics_only"],
+        "native_over_generated": med["native"] / med["generated"],
+        "target": f"native_over_physics >= {TARGET_NATIVE_OVER_PHYSICS:g} (and generated >= {TARGET_REALTIME_FACTOR:g})",
+        "meets_target": bool(med["native"] / med["physics_native"] >= TARGET_NATIVE_OVER_PHYSICS),
+        "runs": runs,
         "duration_s": duration_s,
         "repeats": repeats,
     }

@@ -63,6 +63,7 @@ DEFAULT_RECORD_HZ = 200.0
 
 #: Options whose values :func:`check_run` checks (the run options of :func:`sim.runner.run_scenario`).
 _BACKENDS = ("auto", "generated", "numpy")
+_LOOPS = ("auto", "native", "python")
 
 
 def _name(labels: Mapping[str, str] | None, key: str) -> str:
@@ -175,7 +176,7 @@ def check_run(scenario: Scenario, spec: RobotSpec, run: Mapping[str, Any], label
 
     ``record_hz`` in [1 / duration_s, rate_hz] (no sample between control steps, at least one
     after the first), ``mass_scale`` finite > 0, ``damping`` finite >= 0, ``max_condition``
-    finite > 1, ``backend`` one of auto, generated, numpy, ``q0`` n finite numbers, the
+    finite > 1, ``backend`` one of auto, generated, numpy, ``loop`` one of auto, native, python, ``q0`` n finite numbers, the
     scenario's force points on the robot; then reference, recording and delay line within
     :data:`MAX_RUN_BYTES`.
 
@@ -188,7 +189,7 @@ def check_run(scenario: Scenario, spec: RobotSpec, run: Mapping[str, Any], label
     Raises:
         ScenarioError: the first bad value, naming the option and what would be valid.
     """
-    name = {key: _name(labels, key) for key in ("record_hz", "mass_scale", "damping", "max_condition", "backend",
+    name = {key: _name(labels, key) for key in ("record_hz", "mass_scale", "damping", "max_condition", "backend", "loop",
                                                  "q0", "force_point", "duration_s", "rate_hz")}
     T, f = scenario.duration_s, scenario.rate_hz
     record_hz = run.get("record_hz")
@@ -210,6 +211,9 @@ def check_run(scenario: Scenario, spec: RobotSpec, run: Mapping[str, Any], label
     backend = run.get("backend")
     if backend is not None and backend not in _BACKENDS:
         raise ScenarioError(f"option {name['backend']} must be one of {', '.join(_BACKENDS)}, got {backend!r}")
+    loop = run.get("loop")
+    if loop is not None and loop not in _LOOPS:
+        raise ScenarioError(f"option {name['loop']} must be one of {', '.join(_LOOPS)}, got {loop!r}")
     q0 = run.get("q0")
     if q0 is not None:
         try:

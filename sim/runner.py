@@ -40,6 +40,7 @@ from symbolic.robot import RobotSpec, load_robot
 
 from . import metrics as _metrics
 from .loops import GeneratedDriver, Recorder, Repulsion, generated_loop, generic_loop
+from .native import native_loop
 from .environment import ExternalForce, Obstacle, Wall
 from .plant import Plant
 from .reference import reference_trajectory
@@ -74,7 +75,7 @@ Array = NDArray[np.float64]
 RUN_MAX_CONDITION = 1e4
 
 #: Options of the run itself (the rest go to :func:`sim.scenarios.apply_options`).
-RUN_OPTIONS = ("mass_scale", "backend", "resync", "damping", "max_condition", "record_hz", "q0", "raise_on_divergence")
+RUN_OPTIONS = ("mass_scale", "backend", "loop", "resync", "damping", "max_condition", "record_hz", "q0", "raise_on_divergence")
 
 
 @dataclass
@@ -133,6 +134,7 @@ class SimResult:
     warning_messages: list[str] = field(default_factory=list)
     max_condition: float = RUN_MAX_CONDITION
     platform_pose: Array | None = None
+    loop: str = "python"
 
     def to_json(self) -> dict[str, Any]:
         """The ``simulate --json`` object: the contract fields first, then the extra ones."""
@@ -169,6 +171,7 @@ class SimResult:
             "kp": sc.kp, "kd": sc.kd, "kn": sc.kn,
             "seed": sc.seed,
             "backend": self.backend,
+            "loop": self.loop,
             "warnings": self.warnings,
             "warning_messages": self.warning_messages,
             "max_condition": self.max_condition,
@@ -312,6 +315,23 @@ def _use_generated(controller: str, scenario: Scenario, run: dict[str, Any], m: 
     return possible and backend != "numpy"
 
 
+def _loop(run: dict[str, Any], plant: Plant, drv: GeneratedDriver | None) -> str:
+    """Which loop runs: ``native`` (:mod:`sim.native`, the default wherever it can) or ``python``.
+
+    ``loop='native'`` where the native loop cannot run (the NumPy law, a velocity-servoed arm,
+    no C compiler) is refused, naming why; ``auto`` takes the Python loop there.
+    """
+    from . import native
+
+    choice = run.get("loop") or "auto"
+    why = "the law runs in NumPy (only the generated law runs natively)" if drv is None else native.unsupported(plant, drv)
+    if why is None and not native.available():
+        why = "no C compiler, or the mujoco wheel ships no headers and library"
+    if choice == "native" and why is not None:
+        raise ScenarioError(f"loop 'native' cannot run this run: {why}; use loop 'auto' or 'python'")
+    return "python" if choice == "python" or why is not None else "native"
+
+
 def run_scenario(scenario: "str | Scenario", controller: str, robot: "str | RobotSpec" = "paper", **options: Any) -> SimResult:
     """Run a scenario with a controller on a robot.
 
@@ -331,7 +351,8 @@ def run_scenario(scenario: "str | Scenario", controller: str, robot: "str | Robo
             ``seed``, ``servo_bandwidth_hz``, ``servo_delay_steps``, ...) and run options
             (:data:`RUN_OPTIONS`): ``mass_scale`` (the controller's model has every mass × this:
             model mismatch), ``backend`` (``auto``/``generated``/``numpy`` for torque and
-            combined control), ``coriolis_velocity``, ``resync`` (combined control), ``damping``
+            combined control), ``loop`` (``auto``/``native``/``python``: the generated law's periods
+            in C, :mod:`sim.native`, or in the reference Python loop), ``coriolis_velocity``, ``resync`` (combined control), ``damping``
             (damped J#), ``max_condition`` (stop with SingularityError above this condition number
             of J W⁻¹ Jᵀ; default :data:`RUN_MAX_CONDITION`, which stops the fixed arm at its
             workspace boundary as the paper's does rather than let it follow the circle until
@@ -384,13 +405,22 @@ def run_scenario(scenario: "str | Scenario", controller: str, robot: "str | Robo
     rep = Repulsion(sc, plant, np.random.default_rng(sc.seed))
 
     max_condition = _max_condition(run)
+    # Set-up (the law's library, the native driver) is done before the clock starts: wall_s is the loop's.
+    drv = None
+    if generated:
+        drv = GeneratedDriver(model.spec, controller, sc.weight, ctrl.law.gains, dt, sc.k,
+                              sc.coriolis_velocity, bool(run.get("resync")), max_condition)
+        drv.reset(plant.dq)
+        REF = np.ascontiguousarray(np.hstack([R, dR, ddR]))
+    loop = _loop(run, plant, drv)
+    if loop == "native":
+        from .native import native_library
+
+        native_library()
     t_wall = time.perf_counter()
     with plant.capturing_warnings():
-        if generated:
-            drv = GeneratedDriver(model.spec, controller, sc.weight, ctrl.law.gains, dt, sc.k,
-                                  sc.coriolis_velocity, bool(run.get("resync")), max_condition)
-            drv.reset(plant.dq)
-            out = generated_loop(plant, drv, np.ascontiguousarray(np.hstack([R, dR, ddR])), steps, rec, rep)
+        if drv is not None:
+            out = (native_loop if loop == "native" else generated_loop)(plant, drv, REF, steps, rec, rep)
         else:
             out = generic_loop(plant, ctrl, R, dR, ddR, steps, rec, rep)
     wall_s = time.perf_counter() - t_wall
@@ -443,7 +473,7 @@ def run_scenario(scenario: "str | Scenario", controller: str, robot: "str | Robo
         force=series["force"], platform_command=series["cmd"], actuation=series["actuation"], dphi=series["dphi"], v=v,
         diverged=out.diverged, stop_reason=out.stop_reason, warnings=plant.warnings(),
         wall_s=wall_s, realtime_factor=sim_s / wall_s if wall_s > 0 else math.inf,
-        backend="generated" if generated else "numpy", circle_centre=centre,
+        backend="generated" if generated else "numpy", loop=loop, circle_centre=centre,
         plausibility=sc.plausibility() + (limit_remarks(spec, series["t"], series["q"], series["actuation"])  # type: ignore[arg-type]
                                           if spatial else []),
         walls=plant.walls, obstacles=plant.obstacles, forces=plant.forces,

@@ -32,7 +32,7 @@ _OPTIONS = {
     "servo_integral_ratio": "servo_integral_ratio", "servo_delay": "servo_delay_steps",
     "servo_command_rate": "servo_command_rate_hz", "arm_servo_bandwidth": "arm_servo_bandwidth_hz",
     "force": "force", "force_point": "force_point", "wall_stiffness": "wall_stiffness", "sonar_noise": "sonar_noise",
-    "mass_scale": "mass_scale", "backend": "backend", "damping": "damping", "max_condition": "max_condition",
+    "mass_scale": "mass_scale", "backend": "backend", "loop": "loop", "damping": "damping", "max_condition": "max_condition",
     "record_hz": "record_hz",
 }
 
@@ -82,6 +82,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     r = p.add_argument_group("run options")
     r.add_argument("--mass-scale", type=float, help="the controller's model has every mass × this (model mismatch)")
     r.add_argument("--backend", choices=("auto", "generated", "numpy"), help="torque/combined law: generated C or NumPy")
+    r.add_argument("--loop", choices=("auto", "native", "python"),
+                   help="generated law's periods in C (native, the default where it can) or in the reference Python loop")
     r.add_argument("--damping", type=float, help="damped generalized inverse with this λ")
     r.add_argument(
         "--max-condition", type=float,
