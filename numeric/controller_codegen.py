@@ -14,10 +14,15 @@ the control acceleration q̈_c (Eq. 4), the joint torques
 whose arm rows are Eq. 10's τ_t (all rows: Eq. 24's τ with v = q̇), and the next integrator
 state q̇_c ← (q̇_c or q̇) + T q̈_c (see :mod:`numeric.controllers` for the semantics).
 
-Ṅ is not written out by hand here: it is CasADi's forward derivative of N(q) along q̇
-(``jtimes``), so agreeing with :mod:`numeric.projectors`' closed form for Ṅ is evidence, not an
-echo. W⁻¹Jᵀ comes from a symbolic LDLᵀ factorisation (no square roots, no pivoting: W is
-symmetric positive definite for the generated weights, and H_t for the selection weight).
+The step never forms N or Ṅ: it applies them to vectors, N w = w − J#(J w) and Ṅ in closed
+form, Ṅ = −(J̇# J + J# J̇) with J̇# from Ḃ = W⁻¹(J̇ᵀ − Ẇ B), B = W⁻¹Jᵀ, Ẇ from the model's Ḣ, at the
+cost of one more solve with W's factor (CasADi's forward derivative of N through the
+factorisation takes 1,500 operations more: 4,100 against 2,600 for the paper robot's scaled
+weight). The ``projection`` function keeps Ṅ as that forward derivative (``jtimes``), an
+independent route the tests hold the step's closed form to, as they hold both to
+:mod:`numeric.projectors` and to central differences. W⁻¹Jᵀ comes from a symbolic LDLᵀ
+factorisation (no square roots, no pivoting: W is symmetric positive definite for the generated
+weights, and H_t for the selection weight).
 
 The C file is written to the private cache (:mod:`numeric.cache`) in an entry keyed by the
 robot's content hash, the weight, the generator's fingerprint and this module's own source, so an
@@ -64,44 +69,70 @@ GENERATED_WEIGHTS = ("identity", "inertia", "scaled", "selection")
 _CASADI_VERSION: str = getattr(ca, "__version__", "unknown")
 _F64 = np.dtype(np.float64)
 _LAW_FILE = "law.c"
+# This module's source as it was imported, for the law's cache key: read at call time instead, a
+# process that imported the generator before an edit would file its old law under the new key.
+_OWN_DIGEST = hashlib.sha256(Path(__file__).read_bytes()).hexdigest()
 
 
-def _ldl_solve(A: ca.SX, B: ca.SX) -> ca.SX:
-    """A⁻¹B for symmetric positive definite SX A by LDLᵀ (no pivoting, no square roots)."""
+def _ldl(A: ca.SX) -> Callable[[ca.SX], ca.SX]:
+    """X ↦ A⁻¹X for symmetric positive definite SX A, factorised once by LDLᵀ (no pivoting, no
+    square roots; only A's lower triangle is read), so that every solve with A shares one factor.
+    Each pivot is inverted once (multiplying by 1/D differs from dividing by D by a rounding)."""
     n = A.shape[0]
     L = [[ca.SX(0.0)] * n for _ in range(n)]
     D: list[Any] = [None] * n
+    Dinv: list[Any] = [None] * n
     for j in range(n):
         D[j] = A[j, j] - sum((L[j][k] * L[j][k] * D[k] for k in range(j)), ca.SX(0.0))
+        Dinv[j] = 1.0 / D[j]
         for i in range(j + 1, n):
-            L[i][j] = (A[i, j] - sum((L[i][k] * L[j][k] * D[k] for k in range(j)), ca.SX(0.0))) / D[j]
-    cols = []
-    for c in range(B.shape[1]):
-        y: list[Any] = [None] * n
-        for i in range(n):
-            y[i] = B[i, c] - sum((L[i][k] * y[k] for k in range(i)), ca.SX(0.0))
-        z: list[Any] = [None] * n
-        for i in reversed(range(n)):
-            z[i] = y[i] / D[i] - sum((L[k][i] * z[k] for k in range(i + 1, n)), ca.SX(0.0))
-        cols.append(ca.vertcat(*z))
-    return ca.horzcat(*cols)
+            L[i][j] = (A[i, j] - sum((L[i][k] * L[j][k] * D[k] for k in range(j)), ca.SX(0.0))) * Dinv[j]
+
+    def solve(B: ca.SX) -> ca.SX:
+        cols = []
+        for c in range(B.shape[1]):
+            y: list[Any] = [None] * n
+            for i in range(n):
+                y[i] = B[i, c] - sum((L[i][k] * y[k] for k in range(i)), ca.SX(0.0))
+            z: list[Any] = [None] * n
+            for i in reversed(range(n)):
+                z[i] = y[i] * Dinv[i] - sum((L[k][i] * z[k] for k in range(i + 1, n)), ca.SX(0.0))
+            cols.append(ca.vertcat(*z))
+        return ca.horzcat(*cols)
+
+    return solve
 
 
-def _winv_times(weight: str, H: ca.SX, X: ca.SX, nv: int, k: ca.SX) -> ca.SX:
-    """W⁻¹X for a named weight, W built from the controller model's H."""
-    n = H.shape[0]
+class _Weight(NamedTuple):
+    """A generated weight as two maps: X ↦ W⁻¹X (one factorisation) and Y ↦ ẆY."""
+
+    solve: Callable[[ca.SX], ca.SX]
+    rate: Callable[[ca.SX], ca.SX]
+
+
+def _weight(weight: str, H: ca.SX, Hdot: ca.SX, nv: int, k: ca.SX) -> _Weight:
+    """W⁻¹· and Ẇ· for a named weight, W built from the controller model's H (Ẇ from its Ḣ)."""
     if weight == "identity":
-        return X
+        return _Weight(lambda X: X, lambda Y: ca.SX.zeros(Y.shape))
     if weight == "inertia":
-        return _ldl_solve(H, X)
+        return _Weight(_ldl(H), lambda Y: Hdot @ Y)
     if weight == "scaled":
         # Section 5.1.1: W = [[H_v, H_vt], [H_tv, k H_t]] (the paper's lower-left H_vt must be H_tv).
         W = ca.SX(H)
         W[nv:, nv:] = k * H[nv:, nv:]
-        return _ldl_solve(W, X)
+
+        def rate(Y: ca.SX) -> ca.SX:
+            return ca.vertcat(Hdot[:nv, :] @ Y, Hdot[nv:, :nv] @ Y[:nv, :] + k * (Hdot[nv:, nv:] @ Y[nv:, :]))
+
+        return _Weight(_ldl(W), rate)
     if weight == "selection":
-        # Eq. 21: W⁻¹ = I_t H_t⁻¹ I_tᵀ, only ever applied (W itself does not exist).
-        return ca.vertcat(ca.SX.zeros(nv, X.shape[1]), _ldl_solve(H[nv:, nv:], X[nv:, :]))
+        # Eq. 21: W⁻¹ = I_t H_t⁻¹ I_tᵀ, only ever applied (W itself does not exist); its rate
+        # d(W⁻¹)/dt = −W⁻¹ (I_t Ḣ_t I_tᵀ) W⁻¹, so I_t Ḣ_t I_tᵀ stands for Ẇ.
+        solve_t = _ldl(H[nv:, nv:])
+        return _Weight(
+            lambda X: ca.vertcat(ca.SX.zeros(nv, X.shape[1]), solve_t(X[nv:, :])),
+            lambda Y: ca.vertcat(ca.SX.zeros(nv, Y.shape[1]), Hdot[nv:, nv:] @ Y[nv:, :]),
+        )
     raise WeightError(f"no generated law for weight {weight!r}; generated weights: {', '.join(GENERATED_WEIGHTS)}")
 
 
@@ -115,7 +146,8 @@ def combined_law_functions(spec: RobotSpec, weight: str) -> list[tuple[ca.Functi
     (m × m, row-major), K_n (n × n), params = [k, T, C velocity, resync] (the scaled weight's k,
     the control period, the C-term velocity 0 commanded / 1 measured / 2 commanded platform and
     measured arm, and a 0/1 flag). Outputs: q̈_c (n), τ (n), the next q̇_c (n), e (m),
-    x (m). ``projection`` maps (q, q̇, k) to J# (n × m), N (n × n), Ṅ (n × n), row-major.
+    x (m), κ(J W⁻¹ Jᵀ). ``projection`` maps (q, q̇, k) to J# (n × m), N (n × n), Ṅ (n × n)
+    (by forward differentiation of N), row-major.
     """
     if weight not in GENERATED_WEIGHTS:
         raise WeightError(f"no generated law for weight {weight!r}; generated weights: {', '.join(GENERATED_WEIGHTS)}")
@@ -134,21 +166,36 @@ def combined_law_functions(spec: RobotSpec, weight: str) -> list[tuple[ca.Functi
     H, C, g, x, J, Jdot = sm.H, sm.C, sm.g, sm.x, sm.J, sm.Jdot
     if m != 2:
         raise ValueError(f"the generated law assumes the robot-file contract's m = 2 task, got m = {m}")
-    X = _winv_times(weight, H, J.T, nv, k)  # W⁻¹Jᵀ (n, m)
-    M = J @ X
-    Jpinv = X @ _ldl_solve(M, ca.SX.eye(m))  # Eq. 5
+    W = _weight(weight, H, sm.Hdot, nv, k)
+    B = W.solve(J.T)  # W⁻¹Jᵀ (n, m)
+    M = J @ B
+    Minv = _ldl(M)(ca.SX.eye(m))
+    Jpinv = B @ Minv  # Eq. 5
     # κ(J W⁻¹ Jᵀ) in closed form (2 × 2), λ_min = det/λ_max to keep its relative accuracy,
     # so that the binding can apply numeric.projectors' singularity policy.
     a, b, d = M[0, 0], 0.5 * (M[0, 1] + M[1, 0]), M[1, 1]
     hi = 0.5 * (a + d) + ca.sqrt(0.25 * (a - d) ** 2 + b**2)
     kappa = hi * hi / (a * d - b * b)
-    N = ca.SX.eye(n) - Jpinv @ J  # Eq. 6
-    Ndot = ca.reshape(ca.jtimes(ca.vec(N), q, dq), n, n)
+
+    def N_times(w: ca.SX) -> ca.SX:
+        return w - Jpinv @ (J @ w)  # Eq. 6, N w without N
+
+    def N_and_Ndot_times(w: ca.SX) -> tuple[ca.SX, ca.SX]:
+        # N w and Ṅ w, Ṅ = −(J̇# J + J# J̇) with J̇# = (Ḃ − J# Ṁ) M⁻¹, Ḃ = W⁻¹(J̇ᵀ − Ẇ B) and
+        # Ṁ = J̇ B + J Ḃ: with s = M⁻¹ J w and p = B s = J# J w, N w = w − p and
+        # Ṅ w = J# (J Ḃs − J̇ N w) − Ḃs, one more solve with W's factor.
+        s = Minv @ (J @ w)
+        p = B @ s
+        Nw = w - p
+        Bdot_s = W.solve(Jdot.T @ s - W.rate(p))
+        return Nw, Jpinv @ (J @ Bdot_s - Jdot @ Nw) - Bdot_s
 
     e = r - x
     ddx_c = ddr + Kd.T @ (dr - J @ dq) + Kp.T @ e  # Eq. 7
-    Phi = N @ ddphi + Ndot @ dphi + Kn.T @ (N @ (dphi - dq))  # Eq. 8
-    ddq_c = Jpinv @ (ddx_c - Jdot @ dq) + N @ (Phi - Ndot @ dq)  # Eq. 4
+    # Eq. 8's Φ less Eq. 4's Ṅ q̇, with N and Ṅ applied once to φ̇ − q̇ (they are linear).
+    Nu, Ndot_u = N_and_Ndot_times(dphi - dq)
+    Phi_less_Ndot_dq = N_times(ddphi) + Ndot_u + Kn.T @ Nu
+    ddq_c = Jpinv @ (ddx_c - Jdot @ dq) + N_times(Phi_less_Ndot_dq)  # Eq. 4
     mixed = ca.vertcat(dqc[:nv], dq[nv:])
     v = ca.if_else(measured == 1, dq, ca.if_else(measured == 2, mixed, dqc))
     tau = H @ ddq_c + C @ v + g  # Eqs. 10 (arm rows) and 24
@@ -162,6 +209,10 @@ def combined_law_functions(spec: RobotSpec, weight: str) -> list[tuple[ca.Functi
         ["ddq_c", "tau", "dqc_next", "e", "x", "kappa"],
         {"cse": True},
     )
+    # The projection keeps N and Ṅ as matrices, Ṅ by CasADi's forward derivative of N along q̇
+    # (jtimes): the step's closed form above is tested against it, an independent route.
+    N = ca.SX.eye(n) - Jpinv @ J
+    Ndot = ca.reshape(ca.jtimes(ca.vec(N), q, dq), n, n)
     projection = ca.Function(
         "combined_projection",
         [q, dq, k],
@@ -190,8 +241,7 @@ def combined_law_source(spec: RobotSpec, weight: str) -> tuple[str, str]:
     """
     if weight not in GENERATED_WEIGHTS:
         raise WeightError(f"no generated law for weight {weight!r}; generated weights: {', '.join(GENERATED_WEIGHTS)}")
-    own = hashlib.sha256(Path(__file__).read_bytes()).hexdigest()
-    key = build.cache_key("law-source", spec.content_hash, weight, own)
+    key = build.cache_key("law-source", spec.content_hash, weight, _OWN_DIGEST)
     meta = {"kind": "law-source", "n": spec.n, "m": spec.m, "weight": weight}
     entry = cache.lookup(key, meta)
     if entry is None:

@@ -77,6 +77,21 @@ def test_generated_projection_matches_the_closed_form_and_finite_differences(wei
         assert rel_diff(fd, Ndot) <= 1e-6
 
 
+@pytest.mark.parametrize("weight", GENERATED_WEIGHTS)
+def test_generated_step_applies_the_ndot_of_casadis_derivative_of_n(weight: str) -> None:
+    """The step applies Ṅ in closed form, never as a matrix; the projection's Ṅ is CasADi's forward
+    derivative of N: Eq. 4 in NumPy from the projection's J#, N, Ṅ must give the step's q̈_c."""
+    law = GeneratedCombinedLaw(MODEL.spec, weight, GAINS, 1e-3, k=10.0)
+    Kp, Kd, Kn = GAINS.matrices(M, N)
+    for q, dq, dq_c, ref in random_cases(N, 15, seed=18):
+        Jpinv, Nmat, Ndot = law.projection(q, dq)
+        J = MODEL.J(q)
+        ddx_c = ref.ddr + Kd @ (ref.dr - J @ dq) + Kp @ (ref.r - MODEL.x(q))  # Eq. 7
+        Phi = Nmat @ ref.ddphi + Ndot @ ref.dphi + Kn @ (Nmat @ (ref.dphi - dq))  # Eq. 8
+        expected = Jpinv @ (ddx_c - MODEL.Jdot(q, dq) @ dq) + Nmat @ (Phi - Ndot @ dq)  # Eq. 4
+        assert rel_diff(law.step(q, dq, dq_c, ref).ddq_c, expected) <= REL, (q.tolist(), dq.tolist())
+
+
 def test_pinocchio_baseline_computes_the_same_law() -> None:
     """The bench's Pinocchio + NumPy step is a third implementation: it must agree too."""
     baseline = pinocchio_combined_step("paper", GAINS, 1e-3, k=10.0)
