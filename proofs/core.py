@@ -23,7 +23,7 @@ from typing import Any, Callable
 
 import sympy as sp
 
-from .generic import RatMatrix
+from .generic import RatMatrix, exact_number
 
 __all__ = [
     "KINDS",
@@ -121,7 +121,7 @@ def check_zero(expr: Any) -> bool:
 def max_abs(M: Any) -> Any:
     """The largest absolute entry of an exact numeric matrix (a Rational)."""
     entries = list(M) if isinstance(M, sp.MatrixBase) else [M]
-    return max((abs(sp.nsimplify(e)) for e in entries), default=sp.Integer(0))
+    return max((abs(exact_number(e)) for e in entries), default=sp.Integer(0))
 
 
 def _residual_text(M: Any, zero: bool) -> str:

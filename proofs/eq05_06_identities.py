@@ -33,11 +33,13 @@ def identities(J: Any, A: Any) -> dict[str, Any]:
     }
 
 
-def _check_all(rec: Recorder, where: str, J: Any, A: Any, check: str) -> None:
+def _check_all(rec: Recorder, where: str, J: Any, A: Any, check: str) -> dict[str, Any]:
+    """Record the five identities' steps; returns the residuals (and N) for further steps."""
     res = identities(J, A)
     for name, r in res.items():
         if not name.startswith("_"):
             rec.zero(f"{name} {where}", r, check)
+    return res
 
 
 def _trace(N: Any) -> Any:
@@ -48,9 +50,8 @@ def _body(rec: Recorder, ctx: Context) -> None:
     for n, m in ((3, 1), (4, 2)):
         g = Generic(J=(m, n), A=f"sym{n}")
         J, A = g["J"], g["A"]
-        _check_all(rec, f"for a generic {m}×{n} J and generic symmetric {n}×{n} W⁻¹", J, A,
-                   "polynomial identity over ZZ[entries] after clearing the common denominator det(J W⁻¹ Jᵀ)")
-        res = identities(J, A)
+        res = _check_all(rec, f"for a generic {m}×{n} J and generic symmetric {n}×{n} W⁻¹", J, A,
+                         "polynomial identity over ZZ[entries] after clearing the common denominator det(J W⁻¹ Jᵀ)")
         rec.zero(f"trace N = n − m = {n - m} (N is idempotent, so rank N = n − m and range N = ker J), "
                  f"generic {m}×{n}", _trace(res["_N"]) - g.const([[n - m]]), "polynomial identity")
 

@@ -16,6 +16,8 @@ from sympy.polys.matrices import DomainMatrix
 
 from symbolic import SymbolicModel, derive
 
+from .generic import exact_number
+
 __all__ = [
     "RationalState",
     "RobotAt",
@@ -39,10 +41,10 @@ class RationalState:
     dq: tuple[Any, ...] | None = None
 
     def describe(self) -> str:
-        angles = ", ".join(str(sp.nsimplify(v)) for v in self.t)
-        text = f"x, y = {sp.nsimplify(self.xy[0])}, {sp.nsimplify(self.xy[1])}; tan(q/2) of yaw, q1.. = ({angles})"
+        angles = ", ".join(str(exact_number(v)) for v in self.t)
+        text = f"x, y = {exact_number(self.xy[0])}, {exact_number(self.xy[1])}; tan(q/2) of yaw, q1.. = ({angles})"
         if self.dq is not None:
-            text += "; dq = (" + ", ".join(str(sp.nsimplify(v)) for v in self.dq) + ")"
+            text += "; dq = (" + ", ".join(str(exact_number(v)) for v in self.dq) + ")"
         return text
 
 
@@ -124,11 +126,11 @@ def _substitutions(model: SymbolicModel, state: RationalState) -> tuple[dict, di
     dq = list(model.dq)
     values = {}
     for sym, t in zip(q[2:], state.t):
-        t = sp.nsimplify(t)
+        t = exact_number(t)
         values[sym] = ((1 - t**2) / (1 + t**2), 2 * t / (1 + t**2))
-    plain = {q[0]: sp.nsimplify(state.xy[0]), q[1]: sp.nsimplify(state.xy[1])}
+    plain = {q[0]: exact_number(state.xy[0]), q[1]: exact_number(state.xy[1])}
     speeds = state.dq if state.dq is not None else (0,) * len(dq)
-    plain.update({s: sp.nsimplify(v) for s, v in zip(dq, speeds)})
+    plain.update({s: exact_number(v) for s, v in zip(dq, speeds)})
     return values, plain
 
 

@@ -13,8 +13,106 @@ from typing import Any
 
 import sympy as sp
 from sympy.polys.matrices import DomainMatrix
+from sympy.polys.matrices.sdm import SDM
 
-__all__ = ["Generic", "RatMatrix"]
+__all__ = ["Generic", "RatMatrix", "exact_number"]
+
+
+def exact_number(value: Any) -> Any:
+    """A SymPy number kept exact: a Rational (or int) as it is, anything else through ``nsimplify``.
+
+    ``nsimplify`` runs PSLQ at 15 digits even on a Rational and may round it to a nearby simpler
+    fraction (1/3 + 10⁻⁴⁰ becomes 1/3, 10⁻⁴⁰ becomes 0); a value that is already exact must not be
+    touched, and skipping the search is also what keeps the proofs' residual reports fast.
+    """
+    v = sp.sympify(value)
+    return v if v.is_Rational else sp.nsimplify(v)
+
+
+# ---------------------------------------------------------------------------------------------
+# Products of polynomial matrices with packed monomials
+#
+# SymPy multiplies two polynomials term by term, building each product's exponent tuple in
+# Python (18 exponents for the generic 2 × 4 J and symmetric 4 × 4 W⁻¹ of Eq. 5–6), and a
+# matrix product adds its n products one new polynomial at a time. Here each monomial is one
+# integer, its exponents in bytes (exponent i in byte i), so the product of two monomials is the
+# sum of their integers -- exact while no exponent of the result reaches 256, which is checked
+# first (else SymPy's own product is used) -- and each entry of a matrix product is accumulated
+# in one dictionary. Same integers, same polynomials, as SymPy's product (a test compares them).
+
+_BYTE = 256
+
+
+def _packed(p: Any) -> tuple[dict[int, Any], int]:
+    """A polynomial as {monomial integer: coefficient}, and its largest single exponent."""
+    top = 0
+    for m in p:
+        if m and max(m) > top:
+            top = max(m)
+    return {int.from_bytes(bytes(m), "little"): c for m, c in p.items()}, top
+
+
+def _unpacked(ring: Any, d: dict[int, Any]) -> Any:
+    k = ring.ngens
+    return ring.dtype({tuple(m.to_bytes(k, "little")): c for m, c in d.items() if c})
+
+
+def _accumulate(acc: dict[int, Any], a: dict[int, Any], b: dict[int, Any]) -> None:
+    """acc += a · b, polynomials in packed form."""
+    get = acc.get
+    bi = list(b.items())
+    for m1, c1 in a.items():
+        for m2, c2 in bi:
+            m = m1 + m2
+            acc[m] = get(m, 0) + c1 * c2
+
+
+def _as_domain_matrix(rows: dict[int, dict[int, Any]], shape: tuple[int, int], like: DomainMatrix) -> DomainMatrix:
+    out = DomainMatrix.from_rep(SDM({i: r for i, r in rows.items() if r}, shape, like.domain))
+    return out if like.rep.fmt == "sparse" else out.to_dense()
+
+
+def matmul(a: DomainMatrix, b: DomainMatrix) -> DomainMatrix:
+    """a · b for DomainMatrices over one polynomial ring ZZ[x…] (SymPy's product, faster)."""
+    ring = a.domain.ring
+    A, B = a.to_sdm(), b.to_sdm()
+    pa = {i: {k: _packed(p) for k, p in row.items()} for i, row in A.items()}
+    pb = {k: {j: _packed(p) for j, p in row.items()} for k, row in B.items()}
+    top_a = max((t for row in pa.values() for _, t in row.values()), default=0)
+    top_b = max((t for row in pb.values() for _, t in row.values()), default=0)
+    if top_a + top_b >= _BYTE or a.domain != b.domain or a.shape[1] != b.shape[0]:
+        return a * b
+    rows: dict[int, dict[int, Any]] = {}
+    for i, row in pa.items():
+        acc: dict[int, dict[int, Any]] = {}
+        for k, (p, _) in row.items():
+            for j, (q, _) in pb.get(k, {}).items():
+                _accumulate(acc.setdefault(j, {}), p, q)
+        rows[i] = {j: e for j, d in acc.items() if (e := _unpacked(ring, d))}
+    return _as_domain_matrix(rows, (a.shape[0], b.shape[1]), a)
+
+
+def scale(a: DomainMatrix, c: Any) -> DomainMatrix:
+    """c · a for a polynomial c of a's ring (SymPy's scalar product, faster)."""
+    ring = a.domain.ring
+    if c == ring.one:
+        return a
+    pc, top_c = _packed(c)
+    A = a.to_sdm()
+    pa = {i: {j: _packed(p) for j, p in row.items()} for i, row in A.items()}
+    top_a = max((t for row in pa.values() for _, t in row.values()), default=0)
+    if top_a + top_c >= _BYTE:
+        return a * c
+    rows: dict[int, dict[int, Any]] = {}
+    for i, row in pa.items():
+        out: dict[int, Any] = {}
+        for j, (p, _) in row.items():
+            acc: dict[int, Any] = {}
+            _accumulate(acc, p, pc)
+            if e := _unpacked(ring, acc):
+                out[j] = e
+        rows[i] = out
+    return _as_domain_matrix(rows, a.shape, a)
 
 
 class _Den:
@@ -138,17 +236,17 @@ class RatMatrix:
         for m in ms:
             den = den.lcm(m._den)
         one = ms[0].domain.one
-        return RatMatrix(how(*[m.num * den.over(m._den, one) for m in ms]), den)
+        return RatMatrix(how(*[scale(m.num, den.over(m._den, one)) for m in ms]), den)
 
     # -- arithmetic ---------------------------------------------------------------------------------
     def _times_scalar(self, c: Any) -> "RatMatrix":
-        p, q = sp.fraction(sp.nsimplify(sp.sympify(c)))
-        return RatMatrix(self.num * self.domain.from_sympy(p), self._den * _Den(((self.domain.from_sympy(q), 1),)))
+        p, q = sp.fraction(exact_number(c))
+        return RatMatrix(scale(self.num, self.domain.from_sympy(p)), self._den * _Den(((self.domain.from_sympy(q), 1),)))
 
     def __mul__(self, other: Any) -> "RatMatrix":
         if isinstance(other, (RatMatrix, sp.MatrixBase)):
             o = self._coerce(other)
-            return RatMatrix(self.num * o.num, self._den * o._den)
+            return RatMatrix(matmul(self.num, o.num), self._den * o._den)
         return self._times_scalar(other)
 
     def __rmul__(self, other: Any) -> "RatMatrix":
@@ -163,8 +261,8 @@ class RatMatrix:
         den = self._den.lcm(o._den)
         one = self.domain.one
         c1, c2 = den.over(self._den, one), den.over(o._den, one)
-        a = self.num if c1 == one else self.num * c1
-        b = o.num if c2 == one else o.num * c2
+        a = scale(self.num, c1)
+        b = scale(o.num, c2)
         return RatMatrix(a + b, den)
 
     __radd__ = __add__
@@ -183,7 +281,7 @@ class RatMatrix:
         adj, det = self.num.adj_det()
         if det == self.domain.zero:
             raise ZeroDivisionError("singular generic matrix")
-        return RatMatrix(adj * self.den, det)
+        return RatMatrix(scale(adj, self.den), det)
 
     def adjugate(self) -> "RatMatrix":
         """adj(P/d) = adj(P) / d^(n−1)."""
@@ -193,7 +291,7 @@ class RatMatrix:
 
     def times(self, s: "RatMatrix") -> "RatMatrix":
         """Multiply by a 1 × 1 RatMatrix as by a scalar."""
-        return RatMatrix(self.num * s.num[0, 0].element, self._den * s._den)
+        return RatMatrix(scale(self.num, s.num[0, 0].element), self._den * s._den)
 
     def det(self) -> "RatMatrix":
         """The determinant as a 1 × 1 RatMatrix."""
@@ -205,7 +303,7 @@ class RatMatrix:
         g = self.domain.from_sympy(x)
         d = self.den
         dnum = self.num.applyfunc(lambda e: e.diff(g), self.domain)
-        return RatMatrix(dnum * d - self.num * d.diff(g), _Den(((d, 2),)))
+        return RatMatrix(scale(dnum, d) - scale(self.num, d.diff(g)), _Den(((d, 2),)))
 
     def subs(self, x: Any, value: Any) -> "RatMatrix":
         """Substitute a number for the generator x in every entry (the ring is kept)."""
