@@ -21,14 +21,16 @@ a gain is a non-negative number (``k I``) or a symmetric positive semidefinite (
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-import control
 import numpy as np
 
 from symbolic.errors import GainError, StateError
 
 from .model import NumericModel
+
+if TYPE_CHECKING:
+    import control
 
 __all__ = [
     "as_gain_matrix",
@@ -115,6 +117,10 @@ def task_error_system(kp: Any, kd: Any, m: int = 2, input_matrix: Array | None =
     if B.shape != (m, m):
         raise StateError(f"input_matrix must have shape ({m}, {m}), got {B.shape}")
     A = np.block([[np.zeros((m, m)), np.eye(m)], [-Kp, -Kd]])
+    # Imported here, not at the top: python-control pulls in SciPy's signal and Matplotlib
+    # (~3 s), and as_gain_matrix, which numeric.stability and the closed loops import, needs none.
+    import control
+
     return control.ss(A, np.vstack([np.zeros((m, m)), B]), np.hstack([np.eye(m), np.zeros((m, m))]), np.zeros((m, m)))
 
 
@@ -153,6 +159,8 @@ def task_error_modes(kp: Any, kd: Any, m: int = 2) -> dict[str, Array]:
     Returns:
         ``{"poles", "wn", "zeta"}`` arrays (2m each, python-control's order).
     """
+    import control
+
     wn, zeta, poles = control.damp(task_error_system(kp, kd, m), doprint=False)
     return {"poles": np.asarray(poles), "wn": np.asarray(wn), "zeta": np.asarray(zeta)}
 

@@ -9,6 +9,9 @@ JSON (with ``--json``, one object on stdout)::
 
 ``passed`` is true when every check's verdict is its expected outcome and every proof reached
 its expected verdict; the exit code is then 0, else 1 (2 for bad input, as for every command).
+
+With two cores the proofs run in a forked process while this one runs the checks and the K_n
+bounds (they share nothing); the summary line then gives the proofs' own time.
 """
 
 from __future__ import annotations
@@ -106,9 +109,18 @@ def _lyapunov(
         from numeric.joint_limits import speed_limits
 
         box = speed_limits(model.spec, speed)
+    # One call for every weight evaluates H, J and Ḣ at the configurations once instead of once a
+    # weight (each weight's bounds are computed exactly as alone: same states, same seed). If a
+    # weight fails, the weights are run one by one so that the failure is pinned on its weight.
+    together: dict[str, Any] | None = None
+    if len({w.name for w in weights.values()}) == len(weights):  # results are keyed by weight name
+        try:
+            together = kn_bounds(model, list(weights.values()), states, dq_max=box, seed=seed)
+        except CombinedControlError:
+            together = None
     for label, weight in weights.items():
         try:
-            b = kn_bounds(model, [weight], states, dq_max=box, seed=seed)[weight.name]
+            b = together[weight.name] if together is not None else kn_bounds(model, [weight], states, dq_max=box, seed=seed)[weight.name]
             # None where a bound does not exist (e.g. no null space of J_t when n_t = m).
             out[label] = {k: None if b.get(k) is None or not math.isfinite(b[k]) else float(b[k]) for k in ("kn_bound_full", "kn_bound_null")}
         except CombinedControlError as exc:
@@ -150,6 +162,72 @@ class _BrokenProof:
         self.verdict = f"error ({error})"
 
 
+def _second_core() -> bool:
+    """Whether the proofs can run in a forked process beside the checks.
+
+    Forked, not spawned: the child starts with what is already imported and sees the parent's
+    modules as they are (a test that plants a broken proof in ``proofs.run_all`` plants it for
+    the child too). Only from a single-threaded process (a fork copies one thread; locks held by
+    the others would stay held) and only with a second core to run on.
+    """
+    import multiprocessing
+    import os
+    import threading
+
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+    return cores >= 2 and threading.active_count() == 1 and "fork" in multiprocessing.get_all_start_methods()
+
+
+def _proofs_child(conn: Any, spec: Any) -> None:
+    start = time.perf_counter()
+    try:
+        payload: tuple[Any, ...] = ("ok", *_proofs(spec), time.perf_counter() - start)
+    except BaseException as exc:  # _proofs catches what run_all raises; this is what is left
+        payload = ("error", f"{type(exc).__name__}: {exc}")
+    try:
+        conn.send(payload)
+    except Exception as exc:  # a result that does not pickle
+        conn.send(("error", f"the proofs' results could not be sent back ({type(exc).__name__}: {exc})"))
+    conn.close()
+
+
+class _ProofsBeside:
+    """``_proofs(spec)`` in a forked process, started before the checks and collected after them.
+
+    The proofs (SymPy, one core) and the checks and K_n bounds (NumPy and compiled code) do not
+    depend on each other, so on two cores verify takes the longer of the two, not their sum.
+    """
+
+    def __init__(self, spec: Any) -> None:
+        import multiprocessing
+
+        ctx = multiprocessing.get_context("fork")
+        sys.stdout.flush()  # nothing buffered here is written twice, once by the child
+        sys.stderr.flush()
+        self._conn, send = ctx.Pipe(duplex=False)
+        self._process = ctx.Process(target=_proofs_child, args=(send, spec), name="verify-proofs", daemon=True)
+        self._process.start()
+        send.close()
+
+    def result(self) -> tuple[list[Any], list[str], float]:
+        """What ``_proofs`` returned, and the proofs' own seconds; a process that died is a failed proof."""
+        try:
+            payload = self._conn.recv()
+        except EOFError:
+            payload = None
+        self._process.join()
+        if payload is not None and payload[0] == "ok":
+            return payload[1], payload[2], payload[3]
+        error = payload[1] if payload is not None else f"the proofs' process ended with exit code {self._process.exitcode}"
+        return [_BrokenProof(error)], [f"proofs.run_all() did not finish: {error}"], 0.0
+
+    def stop(self) -> None:
+        if self._process.is_alive():
+            self._process.terminate()
+            self._process.join()
+        self._conn.close()
+
+
 # Rough shares of verify's time on the paper robot (model, checks, one weight's K_n bounds,
 # proofs), so that the ETA is not thrown off by the long stages.
 _WORK = {"model": 1.0, "checks": 12.0, "kn": 1.5, "proofs": 12.0}
@@ -159,24 +237,41 @@ def run(args: argparse.Namespace) -> int:
     from numeric import load_model
     from numeric.checks import DEFAULT_SAMPLES, default_weights, format_table, run_checks
     from sim.progress import Progress, wanted
+    from symbolic import load_robot
 
     start = time.perf_counter()
     weights = default_weights()
     stages = ["model", "checks", *(["kn"] * len(weights)), *([] if args.no_proofs else ["proofs"])]
-    with Progress(len(stages), "verify", unit="stages", enabled=wanted(asked=args.progress, json=args.json),
-                  work=sum(_WORK[s] for s in stages)) as progress:
-        model = load_model(args.robot)
-        progress.done("model", _WORK["model"])
-        results = run_checks(model, weights, samples=args.samples or DEFAULT_SAMPLES, seed=args.seed, speed=args.speed)
-        progress.done("identity, consistency and stability checks", _WORK["checks"])
-        t_checks = time.perf_counter() - start
-        lyap, problems = _lyapunov(model, weights, args.lyapunov_states or LYAPUNOV_STATES, args.speed, args.seed, progress)
-        t_lyap = time.perf_counter() - start - t_checks
-        proof_results, more = ([], []) if args.no_proofs else _proofs(model.spec)
-        if not args.no_proofs:
-            progress.done("proofs", _WORK["proofs"])
+    spec = load_robot(args.robot)  # a bad robot file is an error (exit 2) before anything starts
+    # Forked before the progress bar exists (no second thread at the fork).
+    beside = _ProofsBeside(spec) if not args.no_proofs and _second_core() else None
+    try:
+        with Progress(len(stages), "verify", unit="stages", enabled=wanted(asked=args.progress, json=args.json),
+                      work=sum(_WORK[s] for s in stages)) as progress:
+            model = load_model(spec)
+            progress.done("model", _WORK["model"])
+            results = run_checks(model, weights, samples=args.samples or DEFAULT_SAMPLES, seed=args.seed, speed=args.speed)
+            progress.done("identity, consistency and stability checks", _WORK["checks"])
+            t_checks = time.perf_counter() - start
+            lyap, problems = _lyapunov(model, weights, args.lyapunov_states or LYAPUNOV_STATES, args.speed, args.seed, progress)
+            t_lyap = time.perf_counter() - start - t_checks
+            t_proofs_start, t_proofs_own = time.perf_counter(), 0.0
+            proof_results: list[Any]
+            more: list[str]
+            if args.no_proofs:
+                proof_results, more = [], []
+            elif beside is not None:
+                proof_results, more, t_proofs_own = beside.result()
+            else:
+                proof_results, more = _proofs(model.spec)
+            if not args.no_proofs:
+                progress.done("proofs", _WORK["proofs"])
+    finally:
+        if beside is not None:
+            beside.stop()
     problems += more
-    t_proofs = time.perf_counter() - start - t_checks - t_lyap
+    # Beside the checks, the proofs' own time (most of it overlapped the checks).
+    t_proofs = t_proofs_own if beside is not None else time.perf_counter() - t_proofs_start
     passed = all(r.passed for r in results) and all(bool(p.ok) for p in proof_results)
     elapsed = time.perf_counter() - start
 
@@ -214,7 +309,8 @@ def run(args: argparse.Namespace) -> int:
         failed = [r for r in results if not r.passed]
         print(f"{len(results) - len(failed)}/{len(results)} checks as expected; "
               f"{'PASSED' if passed else 'FAILED'} in {elapsed:.1f} s "
-              f"(checks {t_checks:.1f} s, K_n bounds {t_lyap:.1f} s, proofs {t_proofs:.1f} s)")
+              f"(checks {t_checks:.1f} s, K_n bounds {t_lyap:.1f} s, proofs {t_proofs:.1f} s"
+              f"{' in a second process, beside them' if beside is not None else ''})")
     for line in problems:
         print(f"combined-control verify: {line}", file=sys.stderr)
     return 0 if passed else 1
