@@ -289,6 +289,7 @@ def generated_loop(plant: Plant, drv: GeneratedDriver, REF: Array, steps: int, r
     torque_mode = drv.controller == "torque"
     pv = tau[:nv] if torque_mode else dqc_next[:nv]
     tau_t = tau[nv:]
+    m = drv.m
     outbuf, kappa_at, max_kappa = drv.outbuf, drv.kappa_at, drv.max_condition
     zero_v = np.zeros(nv)
     actuation = plant.data.qfrc_actuator
@@ -319,7 +320,7 @@ def generated_loop(plant: Plant, drv: GeneratedDriver, REF: Array, steps: int, r
             if en > max_e:
                 max_e = en
             if k % every == 0:
-                rec.record(k * dt, q, dq, x_out, REF[k, :2], e_out, plant.force_magnitude, zero_v if torque_mode else pv,
+                rec.record(k * dt, q, dq, x_out, REF[k, :m], e_out, plant.force_magnitude, zero_v if torque_mode else pv,
                            actuation, drv.dphi_in)
             step_plant(pv, tau_t)
             if track:
