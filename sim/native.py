@@ -30,8 +30,10 @@ import math
 import os
 import shutil
 import subprocess
+import time
+from contextlib import contextmanager
 from pathlib import Path
-from typing import Any
+from typing import Any, Iterator
 
 import numpy as np
 from numpy.typing import NDArray
@@ -41,7 +43,7 @@ from symbolic.errors import CompilerError, DivergenceError, SingularityError, St
 from .loops import GeneratedDriver, LoopOutcome, Recorder, Repulsion
 from .plant import Plant
 
-__all__ = ["NATIVE_SOURCE", "available", "native_library", "native_loop", "physics_steps", "unsupported"]
+__all__ = ["NATIVE_SOURCE", "available", "breakdown", "native_library", "native_loop", "physics_steps", "unsupported"]
 
 Array = NDArray[np.float64]
 NATIVE_SOURCE = Path(__file__).with_name("native_loop.c")
@@ -65,11 +67,11 @@ class _Run(ctypes.Structure):
         "q_at", "dq_at", "dqc_at", "ref_at", "tau_at", "dqcn_at", "e_at", "x_at", "kappa_at",
         "path_kind", "path_every", "path_limits", "path_delay", "path_k", "path_head", "path_limited",
         "n_force_bodies", "n_appliers", "n_walls", "n_obstacle_geoms", "tool_site", "tool_body", "track",
-        "rec_i", "rec_size", "k_done", "status", "law_rc", "contact_steps",
+        "rec_i", "rec_size", "k_done", "status", "law_rc", "contact_steps", "timing",
     )] + [("dt", _DBL), ("max_condition", _DBL), ("path_period", _DBL), ("bounds", _DBL * 4)] + [
         (name, _DBL) for name in (
             "plant_t", "wall_fx", "wall_fy", "wall_force_magnitude", "contact_force",
-            "sum_e", "max_e", "last_e", "max_force", "max_wall", "max_contact", "kappa", "t_after",
+            "sum_e", "max_e", "last_e", "max_force", "max_wall", "max_contact", "kappa", "t_after", "law_s", "physics_s",
         )
     ] + [("model", ctypes.c_void_p), ("data", ctypes.c_void_p), ("law", ctypes.c_void_p),
          ("law_in", _PD), ("law_out", _PD), ("REF", _PD),
@@ -138,6 +140,25 @@ def native_library() -> Any:
     address = ctypes.cast(lib.cc_native_physics, ctypes.c_void_p).value
     lib.physics = ctypes.PYFUNCTYPE(None, ctypes.c_void_p, ctypes.c_void_p, _I64)(address)
     return lib
+
+
+_BREAKDOWN: dict[str, float] | None = None
+
+
+@contextmanager
+def breakdown() -> Iterator[dict[str, float]]:
+    """Within the block, native runs add up where their time goes (the bench's breakdown).
+
+    The yielded dict gets ``law_s`` (the generated law's calls), ``physics_s`` (mj_step2, the
+    world, substeps, mj_step1, the checks), ``loop_s`` (the whole driver) and ``steps``, timed in
+    C with the monotonic clock (two readings a phase: ~2 % of a period). Outside it, nothing is timed.
+    """
+    global _BREAKDOWN
+    previous, _BREAKDOWN = _BREAKDOWN, {"law_s": 0.0, "physics_s": 0.0, "loop_s": 0.0, "steps": 0.0}
+    try:
+        yield _BREAKDOWN
+    finally:
+        _BREAKDOWN = previous
 
 
 def available() -> bool:
@@ -253,6 +274,9 @@ def native_loop(plant: Plant, drv: GeneratedDriver, REF: Array, steps: int, rec:
 
     out = LoopOutcome()
     sweep = rep.every if rep.active else steps
+    timing = _BREAKDOWN
+    r.timing = int(timing is not None)
+    start = time.perf_counter()
     k = 0
     while k < steps:
         if rep.active and k % rep.every == 0:
@@ -264,6 +288,11 @@ def native_loop(plant: Plant, drv: GeneratedDriver, REF: Array, steps: int, rec:
         k = r.k_done
         if r.status != _OK:
             break
+    if timing is not None:
+        timing["loop_s"] += time.perf_counter() - start
+        timing["law_s"] += r.law_s
+        timing["physics_s"] += r.physics_s
+        timing["steps"] += k
     # Hand the state back as the Python loop leaves it.
     rec.i = r.rec_i
     plant.wall_force = np.array([r.wall_fx, r.wall_fy])

@@ -22,9 +22,11 @@
  * Everything that comes from a file was checked in Python before it reaches this code; this
  * code trusts the record's sizes, which sim.native derives from the model itself.
  */
+#define _POSIX_C_SOURCE 199309L
 #include <math.h>
 #include <stdint.h>
 #include <string.h>
+#include <time.h>
 
 #include <mujoco/mujoco.h>
 
@@ -50,10 +52,12 @@ typedef struct {
     int64_t rec_i, rec_size;
     /* results */
     int64_t k_done, status, law_rc, contact_steps;
+    int64_t timing;         /* 1: accumulate the law's and the physics' wall time (the bench's breakdown) */
     double dt, max_condition, path_period;
     double bounds[4];       /* max speed, yaw rate, acceleration, yaw acceleration (inf: none) */
     double plant_t, wall_fx, wall_fy, wall_force_magnitude, contact_force;
     double sum_e, max_e, last_e, max_force, max_wall, max_contact, kappa, t_after;
+    double law_s, physics_s;
     /* pointers */
     mjModel *model;
     mjData *data;
@@ -192,6 +196,12 @@ static const double *path(cc_run *r, const double *u) {
     return r->path_held;
 }
 
+static double now(void) {
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+
 static void record(cc_run *r, int64_t k, const double *cmd) {
     mjData *d = r->data;
     int64_t i = r->rec_i, n = r->n, m = r->m, nv = r->nv;
@@ -240,7 +250,9 @@ void cc_native_run(cc_run *r) {
         memcpy(in + r->q_at, d->qpos, n * sizeof(double));
         memcpy(in + r->dq_at, d->qvel, n * sizeof(double));
         memcpy(in + r->ref_at, r->REF + k * 3 * m, 3 * m * sizeof(double));
+        double t0 = r->timing ? now() : 0.0;
         int rc = r->law(in, out);
+        if (r->timing) r->law_s += now() - t0;
         if (rc) {
             r->status = CC_LAW_FAILED;
             r->law_rc = rc;
@@ -268,7 +280,10 @@ void cc_native_run(cc_run *r) {
             memcpy(ctrl + nv, cmd, nv * sizeof(double));
             memcpy(ctrl + 2 * nv, tau + nv, (n - nv) * sizeof(double));
         }
-        if (!physics(r)) {
+        double t1 = r->timing ? now() : 0.0;
+        int ok = physics(r);
+        if (r->timing) r->physics_s += now() - t1;
+        if (!ok) {
             r->status = CC_DIVERGED;
             k++;  /* the step that diverged was taken (its forces are not tracked, as in Python) */
             break;
