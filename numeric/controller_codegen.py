@@ -17,7 +17,7 @@ state q̇_c ← (q̇_c or q̇) + T q̈_c (see :mod:`numeric.controllers` for the
 The step never forms N or Ṅ: it applies them to vectors, N w = w − J#(J w) and Ṅ in closed
 form, Ṅ = −(J̇# J + J# J̇) with J̇# from Ḃ = W⁻¹(J̇ᵀ − Ẇ B), B = W⁻¹Jᵀ, Ẇ from the model's Ḣ, at the
 cost of one more solve with W's factor (CasADi's forward derivative of N through the
-factorisation takes 1,500 operations more: 4,100 against 2,600 for the paper robot's scaled
+factorisation takes 1,500 operations more: 4,089 against 2,547 for the paper robot's scaled
 weight). The ``projection`` function keeps Ṅ as that forward derivative (``jtimes``), an
 independent route the tests hold the step's closed form to, as they hold both to
 :mod:`numeric.projectors` and to central differences. W⁻¹Jᵀ comes from a symbolic LDLᵀ
@@ -83,10 +83,11 @@ def _ldl(A: ca.SX) -> Callable[[ca.SX], ca.SX]:
     D: list[Any] = [None] * n
     Dinv: list[Any] = [None] * n
     for j in range(n):
-        D[j] = A[j, j] - sum((L[j][k] * L[j][k] * D[k] for k in range(j)), ca.SX(0.0))
+        LD = [L[j][k] * D[k] for k in range(j)]  # row j of L D, shared by the rows below
+        D[j] = A[j, j] - sum((L[j][k] * LD[k] for k in range(j)), ca.SX(0.0))
         Dinv[j] = 1.0 / D[j]
         for i in range(j + 1, n):
-            L[i][j] = (A[i, j] - sum((L[i][k] * L[j][k] * D[k] for k in range(j)), ca.SX(0.0))) * Dinv[j]
+            L[i][j] = (A[i, j] - sum((L[i][k] * LD[k] for k in range(j)), ca.SX(0.0))) * Dinv[j]
 
     def solve(B: ca.SX) -> ca.SX:
         cols = []
