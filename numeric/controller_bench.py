@@ -111,8 +111,10 @@ def bench_controller_step(robot: "RobotSpec | str" = "paper", calls: int = 2000,
         function as evaluate() calls it (no input copies or checks), "noop_ctypes": µs of a no-op
         ctypes call (libc's ``abs`` through ``ctypes.CDLL``), "evaluate_over_noop": generated /
         noop_ctypes (issue 9's target ≤ 3), "c_call_over_noop": generated_c_only / noop_ctypes (the
-        floor under evaluate_over_noop: the law's own arithmetic), "max_rel_difference": between the
-        two at the benchmarked state}``. Batches of the calls are interleaved (see :func:`_interleaved_us`).
+        floor under evaluate_over_noop: the law's own arithmetic), "evaluate_overhead_us":
+        generated − generated_c_only (what evaluate() adds to the call: its input copies, checks
+        and the copy it returns), "max_rel_difference": between the two at the benchmarked
+        state}``. Batches of the calls are interleaved (see :func:`_interleaved_us`).
     """
     import ctypes
 
@@ -160,5 +162,6 @@ def bench_controller_step(robot: "RobotSpec | str" = "paper", calls: int = 2000,
         "evaluate_over_noop": times["generated"] / times["noop_ctypes"],
         # Its floor: the generated C alone, in the same units (evaluate() cannot go below it).
         "c_call_over_noop": times["generated_c_only"] / times["noop_ctypes"],
+        "evaluate_overhead_us": times["generated"] - times["generated_c_only"],
         "max_rel_difference": diff,
     }

@@ -383,14 +383,18 @@ def generated_combined_law(model: "NumericModel | RobotSpec", weight: str, gains
 
 def _evaluator(law: GeneratedCombinedLaw) -> Callable[[Any, Any, Any, Reference], Array]:
     """``law.evaluate``, as a closure over locals (as :func:`numeric.model._c_function`): next to
-    ~2 µs of C, attribute look-ups, shape tests and ``np.concatenate`` were most of a call.
+    ~1 µs of C, attribute look-ups, shape tests and ``np.concatenate`` were most of a call.
 
     The fast path copies each input by one memoryview assignment into its slot of the input
-    buffer. That copy is also the check: it takes only a 1-D buffer of native doubles ('d') of the
-    slot's length, and raises for anything else (complex, boolean, string, object or integer
-    arrays, other shapes, lists, scalars) before writing, so such an input falls to ``checked``,
-    the previous path with its named errors, and is never cast or broadcast. Non-finite entries
-    are the C code's to find (its return code names the entry).
+    buffer, the cheapest copy measured (NumPy's ``[:]`` or ``[...]`` assignment, ``np.copyto``
+    and one ``np.concatenate`` of all six cost more). Most of a copy is NumPy exporting the
+    source's buffer, ~0.2 µs an input: seven copies cost more than two no-op ctypes calls, which is
+    why ``evaluate()`` cannot come near three of them. That copy is also the check: it takes only
+    a 1-D buffer of native doubles ('d') of the slot's length, and raises for anything else
+    (complex, boolean, string, object or integer arrays, other shapes, lists, scalars) before
+    writing, so such an input falls to ``checked``, the previous path with its named errors, and is
+    never cast or broadcast. Non-finite entries are the C code's to find (its return code names
+    the entry).
     """
     n, m, weight, max_condition = law.n, law.m, law.weight, law.max_condition
     call, (in_ptr, out_ptr) = law._call, law._ptrs
@@ -404,6 +408,7 @@ def _evaluator(law: GeneratedCombinedLaw) -> Callable[[Any, Any, Any, Reference]
     out_view: Any = out.data
     copy, kappa_at = out.copy, out.size - 1
     dphi_zero = ddphi_zero = True  # the buffer starts zeroed
+    ALL = slice(None)  # one slice for every copy: ``[:]`` would build and free one per copy
 
     def checked(q: Any, dq: Any, dq_c: Any, ref: Reference) -> None:
         nonlocal dphi_zero, ddphi_zero
@@ -442,25 +447,25 @@ def _evaluator(law: GeneratedCombinedLaw) -> Callable[[Any, Any, Any, Reference]
             raise StateError(f"the reference must be a numeric.control_laws.Reference, got {type(ref).__name__}")
         r, dr, ddr, dphi, ddphi = ref
         try:  # each flag is set right after the copy it describes, so it matches the buffer
-            vq[:] = q
-            vdq[:] = dq
-            vdqc[:] = dq_c
-            vr[:] = r
-            vdr[:] = dr
-            vddr[:] = ddr
+            vq[ALL] = q
+            vdq[ALL] = dq
+            vdqc[ALL] = dq_c
+            vr[ALL] = r
+            vdr[ALL] = dr
+            vddr[ALL] = ddr
             if dphi is None:
                 if not dphi_zero:
-                    vdphi[:] = zeros
+                    vdphi[ALL] = zeros
                     dphi_zero = True
             else:
-                vdphi[:] = dphi
+                vdphi[ALL] = dphi
                 dphi_zero = False
             if ddphi is None:
                 if not ddphi_zero:
-                    vddphi[:] = zeros
+                    vddphi[ALL] = zeros
                     ddphi_zero = True
             else:
-                vddphi[:] = ddphi
+                vddphi[ALL] = ddphi
                 ddphi_zero = False
         except (TypeError, ValueError, NotImplementedError, BufferError):
             checked(q, dq, dq_c, ref)

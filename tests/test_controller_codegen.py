@@ -161,6 +161,7 @@ def test_bench_controller_step_reports_both_sides_of_one_law() -> None:
     assert out["max_rel_difference"] <= REL
     assert out["evaluate_over_noop"] == pytest.approx(out["generated"] / out["noop_ctypes"])
     assert out["c_call_over_noop"] == pytest.approx(out["generated_c_only"] / out["noop_ctypes"])
+    assert out["evaluate_overhead_us"] == pytest.approx(out["generated"] - out["generated_c_only"])
 
 
 def test_a_generated_step_depends_only_on_its_own_inputs_not_on_the_calls_before() -> None:
