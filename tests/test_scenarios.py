@@ -172,7 +172,7 @@ def test_the_fast_loop_and_the_numpy_law_agree_on_a_run() -> None:
     fast = run_scenario("slow-circle", "combined", duration_s=0.5)
     slow = run_scenario("slow-circle", "combined", duration_s=0.5, backend="numpy")
     assert (fast.backend, slow.backend) == ("generated", "numpy")
-    # Two implementations of one law (generated C with AD for Ṅ, NumPy with the closed form):
+    # Two implementations of one law (generated C and NumPy, each with its own closed form for Ṅ):
     # they differ by rounding, which the closed loop does not amplify over half a second.
     assert np.allclose(fast.q, slow.q, atol=1e-9)
     assert fast.metrics.aiae_m == pytest.approx(slow.metrics.aiae_m, rel=1e-6)
