@@ -14,8 +14,9 @@ I_t B I_tᵀ → A. rank N = n − m follows from N N = N (so rank N = tr N) and
 tr(A Jᵀ K J) = tr(J A Jᵀ K) = tr I_m = m.
 
 **Concrete (the robot's own closed forms).** Ḣ − 2C skew-symmetric: the SymPy entries of
-(Ḣ − 2C) + (Ḣ − 2C)ᵀ expand to 0 (they cancel without any trigonometric identity, because C
-is built from the Christoffel symbols of the same ∂H/∂q).
+(Ḣ − 2C) + (Ḣ − 2C)ᵀ are the zero polynomial in their sines, cosines and symbols, i.e. expand
+to 0 (they cancel without any trigonometric identity, because C is built from the Christoffel
+symbols of the same ∂H/∂q); ``expand`` itself decides where the polynomial ring cannot.
 
 Claims expected to *fail* are not proved symbolically (a failure needs one witness, which the
 exact checks give).
@@ -118,6 +119,27 @@ def generic_results() -> dict[tuple[str, str], sp.Expr]:
     return out
 
 
+def _zero_as_polynomials(entries: list[sp.Expr]) -> bool:
+    """Every entry is the zero polynomial in its sines, cosines and symbols (rational coefficients).
+
+    Each entry is built from its expression tree in SymPy's sparse polynomial ring, a fraction of
+    ``expand``'s time on a robot's closed forms. True proves the entries zero; False decides
+    nothing (a Float, or an entry that is not such a polynomial or not the zero one).
+    """
+    from sympy.polys.polyerrors import CoercionFailed
+    from sympy.polys.rings import PolyRing
+
+    if any(e.has(sp.Float) for e in entries):
+        return False
+    atoms = set().union(*(e.atoms(sp.sin, sp.cos) for e in entries))
+    symbols = set().union(*(e.free_symbols for e in entries))
+    try:
+        R = PolyRing([*sorted(atoms, key=sp.default_sort_key), *sorted(symbols, key=sp.default_sort_key)], sp.QQ)
+        return all(not R.from_expr(e) for e in entries)
+    except (ValueError, CoercionFailed):
+        return False
+
+
 def _skew_concrete(spec: Any) -> tuple[bool, int]:
     from symbolic.model import derive
 
@@ -125,7 +147,8 @@ def _skew_concrete(spec: Any) -> tuple[bool, int]:
     K = sm.Hdot - 2 * sm.C
     S = K + K.T
     n = S.shape[0]
-    return all(sp.expand(S[i, j]) == 0 for i in range(n) for j in range(i, n)), n * (n + 1) // 2
+    upper = [S[i, j] for i in range(n) for j in range(i, n)]
+    return _zero_as_polynomials(upper) or all(sp.expand(e) == 0 for e in upper), len(upper)
 
 
 def symbolic_checks(model: Any, weights: dict[str, Any]) -> list[CheckResult]:

@@ -24,6 +24,7 @@ from typing import Any, Callable
 import sympy as sp
 
 from .generic import RatMatrix, exact_number
+from .trig_polynomials import NotPolynomial, TrigPolynomials
 
 __all__ = [
     "KINDS",
@@ -102,19 +103,38 @@ def _weierstrass(e: sp.Expr) -> sp.Expr:
     return out
 
 
+def _zero_polynomials(M: sp.MatrixBase) -> bool:
+    """True when every entry is the zero polynomial in its sines, cosines and symbols.
+
+    False means undecided (a Float, a number, an entry that is no such polynomial, or a nonzero
+    polynomial, which may still vanish by sin² + cos² = 1): the entries then take the full test.
+    """
+    entries = [sp.sympify(e) for e in M]
+    if all(e.is_number for e in entries) or any(e.has(sp.Float) for e in entries):
+        return False
+    try:
+        R = TrigPolynomials(entries)
+        return all(not R.poly(e) for e in entries)
+    except NotPolynomial:
+        return False
+
+
 def check_zero(expr: Any) -> bool:
     """Decide exactly whether a matrix or scalar is zero.
 
     Generic symbolic matrices (:class:`~proofs.algebra.RatMatrix`) are zero when every numerator
     polynomial is. SymPy matrices of exact numbers (a robot at a rational state) are compared
-    entry by entry. Other SymPy expressions are expanded; what is left is brought over one
-    denominator, and trigonometric terms are first rewritten as rational functions of the
+    entry by entry. A symbolic SymPy matrix whose entries are zero as polynomials in their sines,
+    cosines and symbols (:mod:`proofs.trig_polynomials`) is zero. Other SymPy expressions are
+    expanded; what is left is brought over one denominator, and trigonometric terms are first rewritten as rational functions of the
     half-angle tangents, so the answer is exact, never a tolerance.
     """
     if isinstance(expr, RatMatrix):
         return expr.is_zero()
     if isinstance(expr, sp.MatrixBase):
-        return all(_entry_is_zero(e) for e in expr)
+        # A symbolic matrix first as polynomials (a fraction of expand's time on a robot's closed
+        # forms); only a zero answer is taken from there.
+        return _zero_polynomials(expr) or all(_entry_is_zero(e) for e in expr)
     return _entry_is_zero(expr)
 
 

@@ -2,12 +2,15 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 import sympy as sp
 
 from symbolic import derive
 
 from .algebra import robot_at, standard_states
 from .core import Context, Proof, Recorder
+from .trig_polynomials import NotPolynomial, TrigPolynomials
 
 
 # Beyond this many arm links the symbolic expansion of Ḣ − 2C takes tens of seconds (1 s at 4 links).
@@ -20,6 +23,33 @@ def christoffel_coriolis(H: sp.Matrix, q: list, dq: list) -> sp.Matrix:
     return sp.Matrix(n, n, lambda i, j: sum(
         sp.Rational(1, 2) * (sp.diff(H[i, j], q[k]) + sp.diff(H[i, k], q[j]) - sp.diff(H[j, k], q[i])) * dq[k]
         for k in range(n)))
+
+
+def rate_residual(model: Any) -> tuple[sp.Matrix, str]:
+    """Ḣ − Σ_k ∂H/∂q_k q̇_k for a derived model, and how it was computed.
+
+    By the chain rule in the ring of sines and cosines (:mod:`proofs.trig_polynomials`) where
+    the entries are polynomials there, else by SymPy's ``diff``.
+    """
+    q, dq = list(model.q), list(model.dq)
+    try:
+        R = TrigPolynomials([*model.H, *model.Hdot], [*q, *dq])
+        res = [R.expr(R.poly(hd) - R.time_derivative(R.poly(h), q, dq)) for h, hd in zip(model.H, model.Hdot)]
+        return sp.Matrix(model.n, model.n, res), "the chain rule in QQ[sin, cos, q, q̇]: every entry's difference is the zero polynomial"
+    except NotPolynomial:
+        rate = sum((sp.diff(model.H, q[k]) * dq[k] for k in range(model.n)), sp.zeros(model.n))
+        return model.Hdot - rate, "expand of each entry"
+
+
+def kinetic_energy_gradient(model: Any) -> sp.Matrix:
+    """∂T/∂q of a derived model (the chain rule in the ring, else SymPy's ``diff``)."""
+    q = list(model.q)
+    try:
+        R = TrigPolynomials([model.T], [*q, *model.dq])
+        T = R.poly(model.T)
+        return sp.Matrix([R.expr(R.partial(T, qk)) for qk in q])
+    except NotPolynomial:
+        return sp.Matrix([sp.diff(model.T, qk) for qk in q])
 
 
 def _body(rec: Recorder, ctx: Context) -> None:
@@ -37,14 +67,13 @@ def _body(rec: Recorder, ctx: Context) -> None:
         S = model.Hdot - 2 * model.C
         rec.zero(f"robot {ctx.robot_name!r}, the project's own C and Ḣ (symbolic.derive): Ḣ − 2C + (Ḣ − 2C)ᵀ = 0 "
                  "symbolically, for all q and q̇", S + S.T, "expand of each entry (sin/cos of joint sums as atoms)")
-        rate = sum((sp.diff(model.H, model.q[k]) * model.dq[k] for k in range(model.n)), sp.zeros(model.n))
-        rec.zero("and its Ḣ is the time derivative of H: Ḣ − Σ_k ∂H/∂q_k q̇_k = 0, symbolically", model.Hdot - rate,
-                 "expand of each entry")
+        residual, how = rate_residual(model)
+        rec.zero("and its Ḣ is the time derivative of H: Ḣ − Σ_k ∂H/∂q_k q̇_k = 0, symbolically", residual, how)
     else:
         rec.skip(f"robot {ctx.robot_name!r}: Ḣ − 2C skew-symmetric symbolically",
                  f"{model.nt} arm links: the symbolic expansion takes tens of seconds beyond {SYMBOLIC_MAX_LINKS}; "
                  "the exact rational states below check the robot instead")
-    dT = sp.Matrix([sp.diff(model.T, qk) for qk in model.q])
+    dT = kinetic_energy_gradient(model)
     for state in standard_states(ctx.robot, 2):
         r = robot_at(ctx.robot, state)
         skew = r.Hdot - 2 * r.C

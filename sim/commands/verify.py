@@ -178,6 +178,19 @@ def _second_core() -> bool:
     return cores >= 2 and threading.active_count() == 1 and "fork" in multiprocessing.get_all_start_methods()
 
 
+def _derive_before_fork(spec: Any) -> None:
+    """Derive a planar robot's closed forms once, for both processes (the proofs and the symbolic
+    checks each use them; derived after the fork, they would be derived twice)."""
+    if spec.kind == "spatial":  # no proofs, and SymPy's closed forms only for the smallest ones
+        return
+    from symbolic import derive
+
+    try:
+        derive(spec)
+    except Exception:  # noqa: BLE001 -- each process derives again and reports it as it always has
+        pass
+
+
 def _proofs_child(conn: Any, spec: Any) -> None:
     start = time.perf_counter()
     try:
@@ -243,8 +256,10 @@ def run(args: argparse.Namespace) -> int:
     weights = default_weights()
     stages = ["model", "checks", *(["kn"] * len(weights)), *([] if args.no_proofs else ["proofs"])]
     spec = load_robot(args.robot)  # a bad robot file is an error (exit 2) before anything starts
-    # Forked before the progress bar exists (no second thread at the fork).
-    beside = _ProofsBeside(spec) if not args.no_proofs and _second_core() else None
+    beside = None
+    if not args.no_proofs and _second_core():
+        _derive_before_fork(spec)
+        beside = _ProofsBeside(spec)  # before the progress bar exists: no second thread at the fork
     try:
         with Progress(len(stages), "verify", unit="stages", enabled=wanted(asked=args.progress, json=args.json),
                       work=sum(_WORK[s] for s in stages)) as progress:
