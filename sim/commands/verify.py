@@ -167,22 +167,22 @@ def _second_core() -> bool:
 
     Forked, not spawned: the child starts with what is already imported and sees the parent's
     modules as they are (a test that plants a broken proof in ``proofs.run_all`` plants it for
-    the child too). Only from a single-threaded process (a fork copies one thread; locks held by
-    the others would stay held) and only with a second core to run on.
+    the child too). Only on Linux (macOS's system libraries are not safe to use after a fork),
+    only from a single-threaded process (a fork copies one thread; locks held by the others
+    would stay held) and only with a second core to run on.
     """
     import multiprocessing
     import os
     import threading
 
     cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
-    return cores >= 2 and threading.active_count() == 1 and "fork" in multiprocessing.get_all_start_methods()
+    return (sys.platform.startswith("linux") and cores >= 2 and threading.active_count() == 1
+            and "fork" in multiprocessing.get_all_start_methods())
 
 
 def _derive_before_fork(spec: Any) -> None:
     """Derive a planar robot's closed forms once, for both processes (the proofs and the symbolic
     checks each use them; derived after the fork, they would be derived twice)."""
-    if spec.kind == "spatial":  # no proofs, and SymPy's closed forms only for the smallest ones
-        return
     from symbolic import derive
 
     try:
@@ -257,7 +257,7 @@ def run(args: argparse.Namespace) -> int:
     stages = ["model", "checks", *(["kn"] * len(weights)), *([] if args.no_proofs else ["proofs"])]
     spec = load_robot(args.robot)  # a bad robot file is an error (exit 2) before anything starts
     beside = None
-    if not args.no_proofs and _second_core():
+    if not args.no_proofs and spec.kind != "spatial" and _second_core():  # (a spatial robot has no proofs to run)
         _derive_before_fork(spec)
         beside = _ProofsBeside(spec)  # before the progress bar exists: no second thread at the fork
     try:
