@@ -62,10 +62,14 @@ def cis(arg: sp.Expr, values: dict[sp.Symbol, tuple[Any, Any]]) -> tuple[Any, An
     return c, s
 
 
-def to_exact(expr: Any, values: dict[sp.Symbol, tuple[Any, Any]], plain: dict[sp.Symbol, Any]) -> Any:
-    """Replace every sin/cos atom by its exact value and the plain symbols by theirs."""
+def to_exact(expr: Any, values: dict[sp.Symbol, tuple[Any, Any]], plain: dict[sp.Symbol, Any],
+             atoms: Any = None) -> Any:
+    """Replace every sin/cos atom by its exact value and the plain symbols by theirs.
+
+    ``atoms``: ``expr.atoms(sp.sin, sp.cos)`` when the caller has it (it does not depend on the state).
+    """
     repl: dict[Any, Any] = {}
-    for atom in expr.atoms(sp.sin, sp.cos):
+    for atom in expr.atoms(sp.sin, sp.cos) if atoms is None else atoms:
         c, s = cis(atom.args[0], values)
         repl[atom] = c if isinstance(atom, sp.cos) else s
     out = expr.xreplace(repl).xreplace(plain)
@@ -134,13 +138,30 @@ def _substitutions(model: SymbolicModel, state: RationalState) -> tuple[dict, di
     return values, plain
 
 
+_EVALUATED = ("H", "C", "J", "Jdot", "Hdot", "g")
+
+
+_ATOMS: dict[int, tuple[SymbolicModel, dict[str, Any]]] = {}
+
+
+def _model_atoms(model: SymbolicModel) -> dict[str, Any]:
+    """The sin/cos atoms of each evaluated matrix: found once a model, not once a state."""
+    kept = _ATOMS.get(id(model))
+    if kept is None or kept[0] is not model:
+        if len(_ATOMS) >= 16:
+            _ATOMS.clear()
+        kept = _ATOMS[id(model)] = (model, {name: getattr(model, name).atoms(sp.sin, sp.cos) for name in _EVALUATED})
+    return kept[1]
+
+
 @functools.lru_cache(maxsize=64)
 def _robot_at(robot: Any, state: RationalState) -> RobotAt:
     model = derive(robot)
     if len(state.t) != model.n - 2:
         raise ValueError(f"state has {len(state.t)} angles; robot {model.spec.name!r} has {model.n - 2}")
     values, plain = _substitutions(model, state)
-    ev = {name: to_exact(getattr(model, name), values, plain) for name in ("H", "C", "J", "Jdot", "Hdot", "g")}
+    atoms = _model_atoms(model)
+    ev = {name: to_exact(getattr(model, name), values, plain, atoms[name]) for name in _EVALUATED}
     return RobotAt(model=model, state=state, dq=to_exact(model.dq, values, plain), **ev)
 
 
