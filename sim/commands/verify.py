@@ -242,31 +242,35 @@ class _ProofsBeside:
 
 
 # Rough shares of verify's time on the paper robot (model, checks, one weight's K_n bounds,
-# proofs), so that the ETA is not thrown off by the long stages.
-_WORK = {"model": 1.0, "checks": 12.0, "kn": 1.5, "proofs": 12.0}
+# proofs run here, or what is left of them beside the checks once those are done), so that the
+# ETA is not thrown off by the long stages.
+_WORK = {"model": 1.0, "checks": 4.0, "kn": 0.3, "proofs": 6.0, "proofs_beside": 1.5}
 
 
 def run(args: argparse.Namespace) -> int:
-    from numeric import load_model
-    from numeric.checks import DEFAULT_SAMPLES, default_weights, format_table, run_checks
-    from sim.progress import Progress, wanted
     from symbolic import load_robot
 
     start = time.perf_counter()
-    weights = default_weights()
-    stages = ["model", "checks", *(["kn"] * len(weights)), *([] if args.no_proofs else ["proofs"])]
     spec = load_robot(args.robot)  # a bad robot file is an error (exit 2) before anything starts
     beside = None
     if not args.no_proofs and spec.kind != "spatial" and _second_core():  # (a spatial robot has no proofs to run)
         _derive_before_fork(spec)
         beside = _ProofsBeside(spec)  # before the progress bar exists: no second thread at the fork
+    work = {**_WORK, "proofs": _WORK["proofs_beside"] if beside is not None else _WORK["proofs"]}
     try:
+        # What only the checks need (SciPy, the compiled model) is imported after the fork.
+        from numeric import load_model
+        from numeric.checks import DEFAULT_SAMPLES, default_weights, format_table, run_checks
+        from sim.progress import Progress, wanted
+
+        weights = default_weights()
+        stages = ["model", "checks", *(["kn"] * len(weights)), *([] if args.no_proofs else ["proofs"])]
         with Progress(len(stages), "verify", unit="stages", enabled=wanted(asked=args.progress, json=args.json),
-                      work=sum(_WORK[s] for s in stages)) as progress:
+                      work=sum(work[s] for s in stages)) as progress:
             model = load_model(spec)
-            progress.done("model", _WORK["model"])
+            progress.done("model", work["model"])
             results = run_checks(model, weights, samples=args.samples or DEFAULT_SAMPLES, seed=args.seed, speed=args.speed)
-            progress.done("identity, consistency and stability checks", _WORK["checks"])
+            progress.done("identity, consistency and stability checks", work["checks"])
             t_checks = time.perf_counter() - start
             lyap, problems = _lyapunov(model, weights, args.lyapunov_states or LYAPUNOV_STATES, args.speed, args.seed, progress)
             t_lyap = time.perf_counter() - start - t_checks
@@ -280,7 +284,7 @@ def run(args: argparse.Namespace) -> int:
             else:
                 proof_results, more = _proofs(model.spec)
             if not args.no_proofs:
-                progress.done("proofs", _WORK["proofs"])
+                progress.done("proofs", work["proofs"])
     finally:
         if beside is not None:
             beside.stop()
