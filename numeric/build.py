@@ -64,6 +64,10 @@ CFLAGS = ("-O3", "-shared", "-fPIC", "-std=c99")
 #: The cold part of a file in two parts (C, Ḣ, J̇ of a spatial robot: off the control loop's
 #: path) is compiled with -O1, in parallel with the rest: a third of -O3's time on those.
 COLD_CFLAGS = ("-O1", "-fPIC", "-std=c99")
+#: A one-part file larger than this (a 10-DOF robot's whole combined law, ~700 kB of straight-line
+#: C) is compiled with the cold flags too: -O3 gains nothing on such code (the Panda's law runs in
+#: 7.6 µs at -O3 and 7.3 µs at -O1) and costs gcc 1.8 times as long (34 s against 19 s).
+LARGE_C_BYTES = 200_000
 #: The modules whose text decides what the generators write: part of every cache key.
 _GENERATOR_MODULES = (
     "backend",
@@ -306,8 +310,10 @@ def compile_shared(c_file: Path, so_file: Path) -> "Compilation | SplitCompilati
     cc = _compiler()
     so_file.parent.mkdir(parents=True, exist_ok=True)
     tmp = so_file.with_name(f".{so_file.name}.{os.getpid()}.tmp")
-    if PART_MARKER not in c_file.read_text(encoding="utf-8"):
-        cmd = [cc, *CFLAGS, "-o", str(tmp), str(c_file), "-lm"]
+    text = c_file.read_text(encoding="utf-8")
+    if PART_MARKER not in text:
+        flags = CFLAGS if len(text) <= LARGE_C_BYTES else ("-shared", *COLD_CFLAGS)
+        cmd = [cc, *flags, "-o", str(tmp), str(c_file), "-lm"]
         process = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
         return Compilation(process, tmp, so_file, cmd)
     parts, objects = [], []
@@ -325,7 +331,8 @@ def compile_shared(c_file: Path, so_file: Path) -> "Compilation | SplitCompilati
 def library_key(c_text: str) -> str:
     """The cache key of the library compiled from ``c_text`` with this compiler and :data:`CFLAGS`."""
     c_digest = hashlib.sha256(c_text.encode()).hexdigest()
-    return cache_key("library", c_digest, _compiler_identity(_compiler()), " ".join(CFLAGS), " ".join(COLD_CFLAGS))
+    return cache_key("library", c_digest, _compiler_identity(_compiler()), " ".join(CFLAGS), " ".join(COLD_CFLAGS),
+                     str(LARGE_C_BYTES))
 
 
 def library_bytes(c_text: str, layout: Sequence[int]) -> bytes:

@@ -122,16 +122,16 @@ class _AccelerationLaw:
 
 def _generated(model: NumericModel, weight: Weight, gains: Gains, period: float, backend: str, damping: float | None, **options: Any) -> Any:
     """The generated law for this configuration, None for NumPy, or an error if asked for and impossible."""
-    from .controller_codegen import GENERATED_WEIGHTS, GeneratedCombinedLaw
+    from .controller_codegen import GENERATED_TASK_SIZES, GENERATED_WEIGHTS, GeneratedCombinedLaw
 
     if backend not in BACKENDS:
         raise ScenarioError(f"backend is {backend!r}; choose one of {BACKENDS}")
     why = None
     if weight.name not in GENERATED_WEIGHTS:
         why = f"the {weight.name} weight has no generated law (generated: {', '.join(GENERATED_WEIGHTS)})"
-    elif model.m != 2:
-        # Its κ(J W⁻¹ Jᵀ) is the closed form of a 2 × 2 matrix (numeric.controller_codegen).
-        why = f"the generated law is written for m = 2 tasks; this robot's task has m = {model.m}"
+    elif model.m not in GENERATED_TASK_SIZES:
+        # Its κ(J W⁻¹ Jᵀ) is a closed form of a 2 × 2 or 3 × 3 matrix, and its error r − x (numeric.controller_codegen).
+        why = f"the generated law is written for tool-point tasks (m = 2 or 3); this robot's task has m = {model.m}"
     elif damping is not None:
         why = "the generated law has no damped inverse"
     elif build.find_compiler() is None:

@@ -54,6 +54,7 @@ from .projectors import MAX_CONDITION, check_max_condition
 from .state import as_state as _vector
 
 __all__ = [
+    "GENERATED_TASK_SIZES",
     "GENERATED_WEIGHTS",
     "GeneratedCombinedLaw",
     "GeneratedStep",
@@ -66,6 +67,8 @@ __all__ = [
 
 Array = NDArray[np.float64]
 GENERATED_WEIGHTS = ("identity", "inertia", "scaled", "selection")
+#: Task sizes the generated law is written for: a planar tool point (x, y), a spatial one (x, y, z).
+GENERATED_TASK_SIZES = (2, 3)
 _CASADI_VERSION: str = getattr(ca, "__version__", "unknown")
 _F64 = np.dtype(np.float64)
 _LAW_FILE = "law.c"
@@ -137,6 +140,31 @@ def _weight(weight: str, H: ca.SX, Hdot: ca.SX, nv: int, k: ca.SX) -> _Weight:
     raise WeightError(f"no generated law for weight {weight!r}; generated weights: {', '.join(GENERATED_WEIGHTS)}")
 
 
+def _condition_number(M: ca.SX) -> ca.SX:
+    """κ of a symmetric positive definite 2 × 2 or 3 × 3 SX matrix, in closed form.
+
+    2 × 2: λ_max from the characteristic polynomial and λ_min = det / λ_max, which keeps its
+    relative accuracy. 3 × 3: the trigonometric solution of the characteristic cubic (Smith,
+    CACM 1961): with q = tr M / 3, p² = ‖M − qI‖²_F / 6 and B = (M − qI) / p, the eigenvalues are
+    q + 2p cos(acos(det B / 2) / 3 + 2πj / 3); κ = λ_0 / λ_2 (relative error ~ε κ: 1e-12 at the
+    runs' stop κ = 10⁴, where numeric.projectors' eigvalsh gives the same to that accuracy).
+    """
+    if M.shape == (2, 2):
+        a, b, d = M[0, 0], 0.5 * (M[0, 1] + M[1, 0]), M[1, 1]
+        hi = 0.5 * (a + d) + ca.sqrt(0.25 * (a - d) ** 2 + b**2)
+        return hi * hi / (a * d - b * b)
+    a00, a11, a22 = M[0, 0], M[1, 1], M[2, 2]
+    a01, a02, a12 = 0.5 * (M[0, 1] + M[1, 0]), 0.5 * (M[0, 2] + M[2, 0]), 0.5 * (M[1, 2] + M[2, 1])
+    q = (a00 + a11 + a22) / 3
+    d00, d11, d22 = a00 - q, a11 - q, a22 - q
+    p = ca.sqrt((d00**2 + d11**2 + d22**2 + 2 * (a01**2 + a02**2 + a12**2)) / 6)
+    s = ca.if_else(p > 0, p, 1.0)  # p = 0: M = qI, κ = 1
+    b00, b11, b22, b01, b02, b12 = d00 / s, d11 / s, d22 / s, a01 / s, a02 / s, a12 / s
+    det_b = b00 * (b11 * b22 - b12 * b12) - b01 * (b01 * b22 - b12 * b02) + b02 * (b01 * b12 - b11 * b02)
+    phi = ca.acos(ca.fmin(1.0, ca.fmax(-1.0, det_b / 2))) / 3
+    return ca.if_else(p > 0, (q + 2 * p * ca.cos(phi)) / (q + 2 * p * ca.cos(phi + 2 * math.pi / 3)), 1.0)
+
+
 _STEP_INPUTS = ("q", "dq", "dqc", "r", "dr", "ddr", "dphi", "ddphi", "Kp", "Kd", "Kn", "params")
 
 
@@ -165,18 +193,15 @@ def combined_law_functions(spec: RobotSpec, weight: str) -> list[tuple[ca.Functi
     k, T, measured, resync = params[0], params[1], params[2], params[3]
 
     H, C, g, x, J, Jdot = sm.H, sm.C, sm.g, sm.x, sm.J, sm.Jdot
-    if m != 2:
-        raise ValueError(f"the generated law assumes the robot-file contract's m = 2 task, got m = {m}")
+    if m not in GENERATED_TASK_SIZES:
+        raise ValueError(f"the generated law is written for tasks of m in {GENERATED_TASK_SIZES} entries (a planar tool point "
+                         f"or a spatial one), got m = {m}; a pose task's orientation error is the NumPy controllers'")
     W = _weight(weight, H, sm.Hdot, nv, k)
     B = W.solve(J.T)  # W⁻¹Jᵀ (n, m)
     M = J @ B
     Minv = _ldl(M)(ca.SX.eye(m))
     Jpinv = B @ Minv  # Eq. 5
-    # κ(J W⁻¹ Jᵀ) in closed form (2 × 2), λ_min = det/λ_max to keep its relative accuracy,
-    # so that the binding can apply numeric.projectors' singularity policy.
-    a, b, d = M[0, 0], 0.5 * (M[0, 1] + M[1, 0]), M[1, 1]
-    hi = 0.5 * (a + d) + ca.sqrt(0.25 * (a - d) ** 2 + b**2)
-    kappa = hi * hi / (a * d - b * b)
+    kappa = _condition_number(M)  # so that the binding can apply numeric.projectors' singularity policy
 
     def N_times(w: ca.SX) -> ca.SX:
         return w - Jpinv @ (J @ w)  # Eq. 6, N w without N

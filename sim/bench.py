@@ -67,11 +67,18 @@ def bench_sim_realtime(robot: str = "paper", duration_s: float = 10.0, repeats: 
     from .native import breakdown
     from .plant import Plant
     from .runner import run_scenario
-    from .scenarios import initial_configuration
+    from .scenarios import get_scenario, initial_configuration, spatial_scenario
+    from .spatial_plant import SpatialPlant
+    from .spatial_robot import initial_configuration as spatial_initial_configuration
+    from .spatial_robot import is_spatial
 
     spec = load_robot(robot)
-    q0 = initial_configuration(spec)
-    plant = Plant(spec, q0=q0)  # the combined controller's plant: servoed platform, torque arm
+    if is_spatial(spec):  # the plant the run builds: the description in MuJoCo, started where the run starts
+        q0 = spatial_initial_configuration(spec, spatial_scenario(get_scenario("large-circle"), {})[0].reach)  # type: ignore[arg-type]
+        plant: Plant = SpatialPlant(spec, q0=q0)  # type: ignore[arg-type]
+    else:
+        q0 = initial_configuration(spec)
+        plant = Plant(spec, q0=q0)  # the combined controller's plant: servoed platform, torque arm
     steps = int(round(duration_s * 1000))
     runs: dict[str, list[float]] = {"native": [], "generated": [], "numpy": [], "physics_only": [], "physics_native": []}
     options = {"duration_s": duration_s, "rate_hz": 1000.0, "record_hz": 50.0}

@@ -299,17 +299,17 @@ def _max_condition(run: dict[str, Any]) -> float:
 # ----------------------------------------------------------------------------- running
 def _use_generated(controller: str, scenario: Scenario, run: dict[str, Any], m: int = 2) -> bool:
     from numeric import build
-    from numeric.controller_codegen import GENERATED_WEIGHTS
+    from numeric.controller_codegen import GENERATED_TASK_SIZES, GENERATED_WEIGHTS
 
     backend = run.get("backend", "auto")
     if backend not in ("auto", "generated", "numpy"):
         raise ScenarioError(f"backend {backend!r} is not one of auto, generated, numpy")
     possible = (controller in ("combined", "torque") and scenario.weight in GENERATED_WEIGHTS
-                and run.get("damping") is None and m == 2 and build.find_compiler() is not None)
+                and run.get("damping") is None and m in GENERATED_TASK_SIZES and build.find_compiler() is not None)
     if backend == "generated" and not possible:
         raise ScenarioError(
             f"backend 'generated' needs the combined or torque controller, a weight in {GENERATED_WEIGHTS}, "
-            f"no damping, a task of m = 2 and a C compiler; got controller {controller!r}, weight {scenario.weight!r}, "
+            f"no damping, a task of m = 2 or 3 (a tool point) and a C compiler; got controller {controller!r}, weight {scenario.weight!r}, "
             f"m = {m}"
         )
     return possible and backend != "numpy"

@@ -50,9 +50,9 @@ def _agree(a, b, tol: float = 1e-9) -> None:
         assert a.metrics.duration_s == b.metrics.duration_s
 
 
-def _both(scenario, controller: str, **options):
-    return (run_scenario(scenario, controller, loop="python", **options),
-            run_scenario(scenario, controller, loop="native", **options))
+def _both(scenario, controller: str, robot: str = "paper", **options):
+    return (run_scenario(scenario, controller, robot, loop="python", **options),
+            run_scenario(scenario, controller, robot, loop="native", **options))
 
 
 @pytest.mark.parametrize("controller", ["combined", "torque"])
@@ -98,6 +98,15 @@ def test_a_divergence_agrees() -> None:
     a, b = _both("fast-circle", "torque", kp=1e9, kd=1e5)
     _agree(a, b)
     assert a.diverged and b.diverged
+
+
+def test_a_spatial_robot_agrees() -> None:
+    """panda on a base (10 joints, a position task): its generated law in both loops, a wall and a force on a link."""
+    a, b = _both("wall", "combined", robot="panda-on-base", duration_s=1.0)
+    _agree(a, b)
+    assert a.backend == "generated" and a.metrics.max_wall_force_n > 0
+    a, b = _both("segment-force", "torque", robot="panda-on-base", duration_s=2.0, force=20.0, force_point="panda_link5")
+    _agree(a, b)
 
 
 def test_native_refuses_what_it_cannot_run() -> None:

@@ -162,11 +162,16 @@ def test_a_force_on_a_named_body_of_the_description_acts() -> None:
         run_scenario("segment-force", "torque", "panda-on-base", duration_s=0.1, force_point="no_such_link")
 
 
-def test_scenarios_that_make_no_sense_on_a_spatial_robot_are_refused_naming_what_runs() -> None:
+def test_scenarios_that_make_no_sense_on_a_spatial_robot_are_refused_naming_what_runs(tmp_path: Path) -> None:
+    from spatial_helpers import panda_on_base
+
     with pytest.raises(ScenarioError, match="obstacles.*runs slow-circle, fast-circle"):
         run_scenario("obstacles", "combined", "panda-on-base")
-    with pytest.raises(ScenarioError, match="m = 2"):
-        run_scenario("slow-circle", "combined", "ur5-on-base", backend="generated", duration_s=0.1)
+    # A pose task's orientation error is the NumPy controllers' only: no generated law, said before any compile.
+    pose = tmp_path / "panda-pose.toml"
+    pose.write_text(panda_on_base("panda-pose", task="pose"))
+    with pytest.raises(ScenarioError, match=r"m = 2 or 3 \(a tool point\).*m = 6"):
+        run_scenario("slow-circle", "combined", str(pose), backend="generated", duration_s=0.1)
 
 
 def test_simulate_json_on_a_spatial_robot_has_the_paper_robot_fields(capsys: pytest.CaptureFixture[str]) -> None:
@@ -179,7 +184,7 @@ def test_simulate_json_on_a_spatial_robot_has_the_paper_robot_fields(capsys: pyt
     paper = json.loads(capsys.readouterr()[0])
     assert list(got) == list(paper)
     assert got["robot"] == "ur5-on-base" and got["completed"] and not got["diverged"]
-    assert got["backend"] == "numpy" and got["requested_duration_s"] == 0.3
+    assert (got["backend"], got["loop"]) == ("generated", "native") and got["requested_duration_s"] == 0.3
     assert got["max_error_m"] < TRACKING_BOUND_M
 
 

@@ -36,9 +36,12 @@ def _section(name: str) -> Callable[..., Any]:
     return getattr(importlib.import_module(module), func)  # type: ignore[no-any-return]
 
 
-#: The figures measured on a spatial robot (second-form robot file) so far; the others report
-#: why they are not (the controllers and the simulation of spatial robots are not built yet).
-SPATIAL_SECTIONS = ("derive_s", "derive_scaling", "model_eval_us", "cli_help_s")
+#: The figures measured on a spatial robot (second-form robot file); the others say why not.
+SPATIAL_SECTIONS = ("derive_s", "derive_scaling", "model_eval_us", "sim_realtime_factor", "cli_help_s")
+_NOT_SPATIAL = {
+    "controller_step_us": "its Pinocchio + NumPy baseline (numeric.controller_bench) is written for the planar robot's "
+                          "task; a spatial robot's generated law is timed in closed loop by sim_realtime_factor",
+}
 
 
 def run(args: argparse.Namespace) -> int:
@@ -49,7 +52,7 @@ def run(args: argparse.Namespace) -> int:
     for name in args.only or list(SECTIONS):
         start = time.perf_counter()
         if spec.kind == "spatial" and name not in SPATIAL_SECTIONS:
-            result[name] = {"not_measured": f"{name} needs the controllers and simulation of spatial robots, not built yet"}
+            result[name] = {"not_measured": _NOT_SPATIAL.get(name, f"{name} is measured on planar robots only")}
             continue
         result[name] = _section(name)(spec)
         if not args.json:
