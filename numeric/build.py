@@ -50,6 +50,8 @@ __all__ = [
     "generate",
     "generated_source",
     "is_shipped",
+    "gil_function",
+    "helper_library",
     "library_bytes",
     "load_library",
 ]
@@ -312,7 +314,7 @@ def compile_shared(c_file: Path, so_file: Path) -> "Compilation | SplitCompilati
     tmp = so_file.with_name(f".{so_file.name}.{os.getpid()}.tmp")
     text = c_file.read_text(encoding="utf-8")
     if PART_MARKER not in text:
-        flags = CFLAGS if len(text) <= LARGE_C_BYTES else ("-shared", *COLD_CFLAGS)
+        flags: Sequence[str] = CFLAGS if len(text) <= LARGE_C_BYTES else ("-shared", *COLD_CFLAGS)
         cmd = [cc, *flags, "-o", str(tmp), str(c_file), "-lm"]
         process = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
         return Compilation(process, tmp, so_file, cmd)
@@ -399,3 +401,47 @@ def check_layout(lib: Any, expected: Sequence[int], label: str) -> None:
         raise CacheEntryError(
             f"{label} has the shape (n, m, buffer sizes) {found[1:]}, but this model needs {list(expected[1:])}"
         )
+
+
+def helper_library(label: str, source: bytes, cflags: Sequence[str], libs: Sequence[str], key_parts: Sequence[str]) -> Any:
+    """A hand-written helper library (not generated code), compiled once into the verified cache.
+
+    For C of the toolkit's own that builds against another package's headers (MuJoCo's for the
+    native loop, CPython's and NumPy's for the fast evaluate): ``cflags`` come before the source
+    and ``libs`` after it on the compiler's command line. The entry is keyed by the source, the
+    compiler, the flags and ``key_parts`` (what the headers and libraries are: their versions and
+    digests), and loaded, like every library here, from the verified bytes.
+    """
+    cc = _compiler()
+    key = cache_key(label, hashlib.sha256(source).hexdigest(), _compiler_identity(cc), " ".join(cflags), " ".join(libs),
+                    *key_parts)
+    meta = {"kind": label}
+    entry = cache.lookup(key, meta)
+    if entry is None:
+        folder = cache.private_tempdir(label)
+        try:
+            c_file, so_file = folder / f"{label}.c", folder / f"{label}.so"
+            c_file.write_bytes(source)
+            cmd = [cc, *cflags, "-o", str(so_file), str(c_file), *libs]
+            done = subprocess.run(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, check=False)
+            if done.returncode != 0:
+                raise CompilerError(f"`{' '.join(cmd)}` failed ({done.returncode}):\n{done.stderr.decode(errors='replace')[-2000:]}")
+            data = so_file.read_bytes()
+        finally:
+            shutil.rmtree(folder, ignore_errors=True)
+        entry = cache.publish(key, {f"{label}.so": data}, meta)
+    return cache.load_library(cache.read_verified(entry, f"{label}.so"), label)
+
+
+def gil_function(lib: Any, name: str, restype: Any, *argtypes: Any) -> Any:
+    """``lib.name`` as a ctypes function that keeps the GIL across the call (``PYFUNCTYPE``).
+
+    A ``CDLL`` function releases and retakes the GIL every call; C that calls back into Python
+    (MuJoCo's warning handler) or builds Python objects needs it held.
+    """
+    import ctypes
+
+    address = ctypes.cast(getattr(lib, name), ctypes.c_void_p).value
+    if not address:  # pragma: no cover - a loaded library's symbol has an address
+        raise CompilerError(f"{name} has no address in its library")
+    return ctypes.PYFUNCTYPE(restype, *argtypes)(address)

@@ -26,10 +26,6 @@ import ctypes
 import functools
 import glob
 import hashlib
-import math
-import os
-import shutil
-import subprocess
 import time
 from contextlib import contextmanager
 from pathlib import Path
@@ -38,7 +34,7 @@ from typing import Any, Iterator
 import numpy as np
 from numpy.typing import NDArray
 
-from symbolic.errors import CompilerError, DivergenceError, SingularityError, StateError
+from symbolic.errors import CompilerError, DivergenceError, StateError
 
 from .loops import GeneratedDriver, LoopOutcome, Recorder, Repulsion
 from .plant import Plant
@@ -62,7 +58,7 @@ _PI = ctypes.POINTER(ctypes.c_int64)
 class _Run(ctypes.Structure):
     """``cc_run`` of native_loop.c, field for field (its size is checked against the library's)."""
 
-    _fields_ = [(name, _I64) for name in (
+    _fields_ = [(name, _I64) for name in (  # type: ignore[assignment]
         "n", "nv", "m", "substeps", "k_begin", "k_end", "torque_mode", "record_every", "spatial_push",
         "q_at", "dq_at", "dqc_at", "ref_at", "tau_at", "dqcn_at", "e_at", "x_at", "kappa_at",
         "path_kind", "path_every", "path_limits", "path_delay", "path_k", "path_head", "path_limited",
@@ -102,43 +98,23 @@ def native_library() -> Any:
     the headers the structs come from, and the library's path), so a new MuJoCo never meets a
     driver built against another's ``mjData``.
     """
-    from numeric import build, cache
+    from numeric import build
 
     include, libmujoco, version = _mujoco_files()
-    source = NATIVE_SOURCE.read_bytes()
     headers = hashlib.sha256()
     for header in sorted((include / "mujoco").glob("*.h")):
         headers.update(header.name.encode() + b"\0" + header.read_bytes())
-    cc = build._compiler()
-    key = build.cache_key("native-loop", hashlib.sha256(source).hexdigest(), build._compiler_identity(cc), " ".join(_CFLAGS),
-                          version, headers.hexdigest(), str(libmujoco))
-    meta = {"kind": "native-loop", "mujoco": version}
-    entry = cache.lookup(key, meta)
-    if entry is None:
-        folder = cache.private_tempdir("native")
-        try:
-            c_file, so_file = folder / "native_loop.c", folder / "native_loop.so"
-            c_file.write_bytes(source)
-            cmd = [cc, *_CFLAGS, "-I", str(include), "-o", str(so_file), str(c_file), str(libmujoco),
-                   f"-Wl,-rpath,{libmujoco.parent}", "-lm"]
-            done = subprocess.run(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, check=False)
-            if done.returncode != 0:
-                raise CompilerError(f"`{' '.join(cmd)}` failed ({done.returncode}):\n{done.stderr.decode(errors='replace')[-2000:]}")
-            data = so_file.read_bytes()
-        finally:
-            shutil.rmtree(folder, ignore_errors=True)
-        entry = cache.publish(key, {"native_loop.so": data}, meta)
-    lib = cache.load_library(cache.read_verified(entry, "native_loop.so"), f"native-loop-{version}")
+    lib = build.helper_library("native-loop", NATIVE_SOURCE.read_bytes(), (*_CFLAGS, "-I", str(include)),
+                               (str(libmujoco), f"-Wl,-rpath,{libmujoco.parent}", "-lm"),
+                               (version, headers.hexdigest(), str(libmujoco)))
     size = lib.cc_native_record_size
     size.restype, size.argtypes = _I64, ()
     if size() != ctypes.sizeof(_Run):
         raise CompilerError(f"the native driver's run record is {size()} bytes, sim.native._Run is {ctypes.sizeof(_Run)}")
     # PYFUNCTYPE: the GIL stays held, so MuJoCo's warning handler (a Python callable while a
     # plant captures warnings) can run from inside mj_step.
-    address = ctypes.cast(lib.cc_native_run, ctypes.c_void_p).value
-    lib.run = ctypes.PYFUNCTYPE(None, ctypes.POINTER(_Run))(address)
-    address = ctypes.cast(lib.cc_native_physics, ctypes.c_void_p).value
-    lib.physics = ctypes.PYFUNCTYPE(None, ctypes.c_void_p, ctypes.c_void_p, _I64)(address)
+    lib.run = build.gil_function(lib, "cc_native_run", None, ctypes.POINTER(_Run))
+    lib.physics = build.gil_function(lib, "cc_native_physics", None, ctypes.c_void_p, ctypes.c_void_p, _I64)
     return lib
 
 
