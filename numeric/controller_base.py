@@ -120,25 +120,39 @@ class _AccelerationLaw:
         return ddq_c, H, Cdq, g, x, e
 
 
-def _generated(model: NumericModel, weight: Weight, gains: Gains, period: float, backend: str, damping: float | None, **options: Any) -> Any:
-    """The generated law for this configuration, None for NumPy, or an error if asked for and impossible."""
-    from .controller_codegen import GENERATED_TASK_SIZES, GENERATED_WEIGHTS, GeneratedCombinedLaw
+def _why_not_generated(model: NumericModel, weight: Weight, damping: float | None) -> str | None:
+    """Why no generated law serves this configuration (None: one does)."""
+    from .controller_codegen import GENERATED_TASK_SIZES, GENERATED_WEIGHTS
 
+    if weight.name not in GENERATED_WEIGHTS:
+        return f"the {weight.name} weight has no generated law (generated: {', '.join(GENERATED_WEIGHTS)})"
+    if model.m not in GENERATED_TASK_SIZES:
+        # Its κ(J W⁻¹ Jᵀ) is a closed form of a 2 × 2 or 3 × 3 matrix, and its error r − x (numeric.controller_codegen).
+        return f"the generated law is written for tool-point tasks (m = 2 or 3); this robot's task has m = {model.m}"
+    if damping is not None:
+        return "the generated law has no damped inverse"
+    if build.find_compiler() is None:
+        return "no C compiler was found"
+    return None
+
+
+def _use_generated(model: NumericModel, weight: Weight, backend: str, damping: float | None) -> bool:
+    """Whether ``backend`` asks for a generated law that can be had; ScenarioError if asked for and impossible."""
     if backend not in BACKENDS:
         raise ScenarioError(f"backend is {backend!r}; choose one of {BACKENDS}")
-    why = None
-    if weight.name not in GENERATED_WEIGHTS:
-        why = f"the {weight.name} weight has no generated law (generated: {', '.join(GENERATED_WEIGHTS)})"
-    elif model.m not in GENERATED_TASK_SIZES:
-        # Its κ(J W⁻¹ Jᵀ) is a closed form of a 2 × 2 or 3 × 3 matrix, and its error r − x (numeric.controller_codegen).
-        why = f"the generated law is written for tool-point tasks (m = 2 or 3); this robot's task has m = {model.m}"
-    elif damping is not None:
-        why = "the generated law has no damped inverse"
-    elif build.find_compiler() is None:
-        why = "no C compiler was found"
+    why = _why_not_generated(model, weight, damping)
     if backend == "numpy" or (backend == "auto" and why is not None):
-        return None
+        return False
     if why is not None:
         raise ScenarioError(f"backend='generated' is not possible: {why}; use backend='numpy'")
+    return True
+
+
+def _generated(model: NumericModel, weight: Weight, gains: Gains, period: float, backend: str, damping: float | None, **options: Any) -> Any:
+    """The generated law for this configuration, None for NumPy, or an error if asked for and impossible."""
+    from .controller_codegen import GeneratedCombinedLaw
+
+    if not _use_generated(model, weight, backend, damping):
+        return None
     k = getattr(weight, "k", DEFAULT_SCALED_K)
     return GeneratedCombinedLaw(model.spec, weight.name, gains, period, k=k, **options)

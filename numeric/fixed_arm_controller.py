@@ -6,8 +6,10 @@ from typing import Any
 
 import numpy as np
 
+from symbolic.errors import SingularityError, StateError
+
 from .control_laws import Gains, Reference, check_reference, control_acceleration, null_space_law, task_error, task_law
-from .controller_base import Array, Command, _AccelerationLaw, _as_weight, _state
+from .controller_base import Array, Command, _AccelerationLaw, _as_weight, _state, _use_generated
 from .model import NumericModel
 from .projectors import MAX_CONDITION, generalized_inverse, null_space_projector_dot
 from .weights import MatrixWeight, Weight
@@ -26,15 +28,26 @@ class FixedArmController:
     Args:
         model, gains, damping, max_condition: as for :class:`TorqueController`.
         weight: a Weight or a weight's name.
+        backend: ``"numpy"`` (default), ``"generated"`` (the C law of :mod:`numeric.law_codegen`,
+            ~90× faster a step) or ``"auto"`` (generated where possible: a named weight, m = 2, no
+            damping, a C compiler). A step the generated law cannot take (an input that is not a
+            finite float64 vector, κ above the limit) is taken by the NumPy law, which raises its
+            own named error.
     """
 
     name = "fixed"
 
     def __init__(
         self, model: NumericModel, weight: "Weight | str" = "inertia", gains: Gains = Gains(), *, k: float | None = None,
-        damping: float | None = None, max_condition: float = MAX_CONDITION,
+        damping: float | None = None, max_condition: float = MAX_CONDITION, backend: str = "numpy",
     ) -> None:
         self.law = _AccelerationLaw(model, _as_weight(weight, k), gains, damping, max_condition)
+        self._gen: Any = None
+        if _use_generated(model, self.law.weight, backend, damping):
+            from .law_codegen import GeneratedFixedArmLaw
+
+            self._gen = GeneratedFixedArmLaw(model.spec, self.law.weight.name, gains, max_condition=max_condition)
+        self.backend = "numpy" if self._gen is None else "generated"
         w = self.law.weight
         nv = model.nv
         if isinstance(w, MatrixWeight):
@@ -48,6 +61,21 @@ class FixedArmController:
 
     def command(self, q: Any, dq: Any, ref: Reference) -> Command:
         """Arm torques (platform rows zero) and a zero platform velocity."""
+        if self._gen is not None:
+            try:
+                o = self._gen.evaluate(q, dq, ref)
+            except (StateError, SingularityError):
+                return self._numpy_command(q, dq, ref)  # its own named error (or its decision at κ's limit)
+            n, nv, m = self.law.n, self.law.nv, self.law.m
+            nt = n - nv
+            tau = np.zeros(n)
+            tau[nv:] = o[:nt]
+            ddq_c = np.zeros(n)
+            ddq_c[nv:] = o[nt : 2 * nt]
+            return Command(tau, np.zeros(nv), o[2 * nt : 2 * nt + m], o[2 * nt + m : 2 * nt + 2 * m], ddq_c)
+        return self._numpy_command(q, dq, ref)
+
+    def _numpy_command(self, q: Any, dq: Any, ref: Reference) -> Command:
         law, model = self.law, self.law.model
         n, nv = law.n, law.nv
         q = _state(q, n, "q")

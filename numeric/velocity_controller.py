@@ -6,14 +6,14 @@ from typing import Any
 
 import numpy as np
 
-from symbolic.errors import GainError, StateError
+from symbolic.errors import GainError, SingularityError, StateError
 
 from .control_laws import Gains, Reference, check_reference, task_error, velocity_law
-from .controller_base import Array, Command, _AccelerationLaw, _as_weight, _check_options, _positive, _state
+from .controller_base import Array, Command, _AccelerationLaw, _as_weight, _check_options, _positive, _state, _use_generated
 from .model import NumericModel
 from .projectors import MAX_CONDITION, projection
 from .velocity_loops import VelocityLoopGains, VelocityPID
-from .weights import Weight
+from .weights import DEFAULT_SCALED_K, Weight
 
 __all__ = ["VelocityController"]
 
@@ -31,6 +31,8 @@ class VelocityController:
         period: the loops' period T (s).
         loops: per-joint PID gains; None: :meth:`VelocityLoopGains.tuned` at the configuration
             given to :meth:`reset`, with ``bandwidth_hz``.
+        backend: ``"numpy"`` (default), ``"generated"`` (Eq. 23 in C, :mod:`numeric.law_codegen`)
+            or ``"auto"`` (generated where possible), as for :class:`FixedArmController`.
     """
 
     name = "velocity"
@@ -38,10 +40,18 @@ class VelocityController:
     def __init__(
         self, model: NumericModel, weight: "Weight | str" = "identity", gains: Gains = Gains(), *, period: float = 1e-3,
         k: float | None = None, loops: VelocityLoopGains | None = None, bandwidth_hz: float = 20.0,
-        damping: float | None = None, max_condition: float = MAX_CONDITION,
+        damping: float | None = None, max_condition: float = MAX_CONDITION, backend: str = "numpy",
     ) -> None:
         _check_options(period, "measured")
         self.law = _AccelerationLaw(model, _as_weight(weight, k), gains, damping, max_condition)
+        self._gen: Any = None
+        if _use_generated(model, self.law.weight, backend, damping):
+            from .law_codegen import GeneratedVelocityLaw
+
+            w = self.law.weight
+            self._gen = GeneratedVelocityLaw(model.spec, w.name, gains, k=getattr(w, "k", DEFAULT_SCALED_K),
+                                             max_condition=max_condition)
+        self.backend = "numpy" if self._gen is None else "generated"
         if loops is not None and (not isinstance(loops, VelocityLoopGains) or loops.size != model.n):
             raise GainError(f"loops must be VelocityLoopGains with {model.n} joints (every joint has a loop), got {loops!r}")
         self.bandwidth_hz = _positive(bandwidth_hz, "bandwidth_hz, the tuned loops' bandwidth, must be a finite number of Hz > 0")
@@ -49,6 +59,17 @@ class VelocityController:
         self.pid: VelocityPID | None = None if loops is None else VelocityPID(loops, period)
 
     def _evaluate(self, q: Any, ref: Reference) -> tuple[Array, Array, Array]:
+        """(q̇_c, x, e) at q."""
+        if self._gen is not None:
+            try:
+                o = self._gen.evaluate(q, ref)
+            except (StateError, SingularityError):
+                return self._numpy_evaluate(q, ref)  # its own named error (or its decision at κ's limit)
+            n, m = self.law.n, self.law.m
+            return o[:n], o[n + m : n + 2 * m], o[n : n + m]
+        return self._numpy_evaluate(q, ref)
+
+    def _numpy_evaluate(self, q: Any, ref: Reference) -> tuple[Array, Array, Array]:
         law = self.law
         q = _state(q, law.n, "q")
         H, _, _, x, J, _ = law.model.terms(q, np.zeros(law.n))
