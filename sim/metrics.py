@@ -14,11 +14,11 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from numeric.projectors import projection
+from numeric.projectors import MAX_CONDITION, _eig_extremes, projection
 from numeric.weights import SelectionWeight, Weight
 
-__all__ = ["LOST_TRACK_M", "Metrics", "aiae", "error_norm", "lost_track_at", "lyapunov_series", "max_displacement",
-           "path_length"]
+__all__ = ["LOST_TRACK_M", "Metrics", "aiae", "error_norm", "lost_track_at", "lyapunov_series", "lyapunov_series_by_sample",
+           "max_displacement", "path_length"]
 
 Array = NDArray[np.float64]
 
@@ -126,8 +126,49 @@ def lyapunov_series(model: Any, weight: Weight, q: Array, dq: Array, dphi: Array
 
     with N = I − J#J under the controller's weight and model. For the selection weight (Eq. 21)
     W does not exist; its pseudo-inverse I_t H_t I_tᵀ stands in (the form the weight offers).
-    Samples where the state is not finite, or J# is singular, give NaN.
+    Samples where the state is not finite, or J# is singular (κ(J W⁻¹ Jᵀ) above the projectors'
+    :data:`~numeric.projectors.MAX_CONDITION`), give NaN.
+
+    Every sample at once: H and J one sample at a time (the generated model), the weight's
+    factor, J#, N and v over the stack (:mod:`numeric.projectors` and :mod:`numeric.weights` take
+    stacks). A run records up to 20,000 samples, and one projector call a sample cost ten times
+    the run's own loop; :func:`lyapunov_series_by_sample` is the same one sample at a time
+    (``tests/test_metrics.py`` holds the two to 1e-9).
     """
+    q, dq, dphi = (np.asarray(a, dtype=float) for a in (q, dq, dphi))
+    out = np.full(len(q), np.nan)
+    rows = np.flatnonzero(np.isfinite(q).all(axis=1) & np.isfinite(dq).all(axis=1))
+    if not rows.size:
+        return out
+    nv = model.nv
+    H = np.array([model.H(q[i]) for i in rows])
+    J = np.array([model.J(q[i]) for i in rows])
+    try:
+        solve = weight.factor(H, nv)
+    except ValueError:  # a weight not positive definite at some sample: the per-sample path names it
+        return lyapunov_series_by_sample(model, weight, q, dq, dphi)
+    B = solve(J.swapaxes(-1, -2))
+    M = J @ B
+    M = 0.5 * (M + M.swapaxes(-1, -2))
+    if not np.isfinite(M).all():  # the per-sample path raises the projector's own error
+        return lyapunov_series_by_sample(model, weight, q, dq, dphi)
+    lo, hi = _eig_extremes(M)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ok = (lo > 0) & (hi / np.where(lo > 0, lo, 1.0) <= MAX_CONDITION)  # the projector's singularity policy
+    if not ok.any():
+        return out
+    J, B, H, M = J[ok], B[ok], H[ok], M[ok]
+    Jpinv = np.linalg.solve(M, B.swapaxes(-1, -2)).swapaxes(-1, -2)
+    N = np.eye(model.n) - Jpinv @ J
+    W = weight.pseudo_matrix(H, nv) if isinstance(weight, SelectionWeight) else weight.matrix(H, nv)
+    good = rows[ok]
+    e_n = (N @ (dphi[good] - dq[good])[:, :, None])[:, :, 0]
+    out[good] = 0.5 * np.einsum("ki,kij,kj->k", e_n, W, e_n)
+    return out
+
+
+def lyapunov_series_by_sample(model: Any, weight: Weight, q: Array, dq: Array, dphi: Array) -> Array:
+    """:func:`lyapunov_series` one sample at a time through :func:`numeric.projectors.projection` (the reference)."""
     q, dq, dphi = (np.asarray(a, dtype=float) for a in (q, dq, dphi))
     out = np.full(len(q), np.nan)
     nv = model.nv

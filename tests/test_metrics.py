@@ -9,7 +9,7 @@ import pytest
 
 from numeric import load_model
 from numeric.weights import weight_by_name
-from sim.metrics import Metrics, aiae, lost_track_at, lyapunov_series, max_displacement, path_length
+from sim.metrics import Metrics, aiae, lost_track_at, lyapunov_series, lyapunov_series_by_sample, max_displacement, path_length
 from sim.runner import run_scenario
 
 JSON_FIELDS = ("scenario", "controller", "robot", "duration_s", "aiae_m", "max_error_m", "final_error_m", "max_force_n",
@@ -69,6 +69,56 @@ def test_lyapunov_function_is_nan_where_the_state_is_not_finite() -> None:
     q[1, 0] = np.nan
     v = lyapunov_series(model, weight_by_name("inertia"), q, np.ones((2, model.n)), np.zeros((2, model.n)))
     assert math.isfinite(v[0]) and v[0] > 0 and math.isnan(v[1])
+
+
+def _agree(stacked: np.ndarray, by_sample: np.ndarray) -> None:
+    """Same NaNs; elsewhere to 1e-9 of the series' largest value (samples at rounding level, v ~ ε² of
+    its peak, differ as rounding does: the two orders of operations are equally right there)."""
+    assert np.array_equal(np.isnan(stacked), np.isnan(by_sample))
+    ok = ~np.isnan(by_sample)
+    scale = float(np.max(np.abs(by_sample[ok]))) if ok.any() else 0.0
+    assert np.all(np.abs(stacked[ok] - by_sample[ok]) <= 1e-9 * scale), float(np.max(np.abs(stacked[ok] - by_sample[ok])) / scale)
+
+
+@pytest.mark.parametrize("weight", ["identity", "inertia", "scaled", "selection"])
+def test_the_stacked_lyapunov_series_is_the_projectors_sample_by_sample(weight: str) -> None:
+    # Random states, a NaN row, and the arm stretched straight (J_t singular: NaN under the
+    # selection weight, whose W⁻¹ sees only the arm).
+    model = load_model("paper")
+    rng = np.random.default_rng(11)
+    q = rng.uniform(-3, 3, (400, model.n))
+    dq = rng.uniform(-2, 2, (400, model.n))
+    dphi = rng.uniform(-1, 1, (400, model.n))
+    q[5, 1] = np.nan
+    q[7, 3:] = 0.0
+    w = weight_by_name(weight)
+    stacked, by_sample = lyapunov_series(model, w, q, dq, dphi), lyapunov_series_by_sample(model, w, q, dq, dphi)
+    _agree(stacked, by_sample)
+    assert np.isnan(stacked[5]) and np.isnan(stacked[7]) == (weight == "selection")
+    assert np.all(np.abs(stacked - by_sample)[np.isfinite(by_sample)] <= 1e-9 * np.abs(by_sample)[np.isfinite(by_sample)])
+
+
+@pytest.mark.parametrize(("scenario", "controller", "options"), [
+    ("wall", "torque", {}),                        # self-motion at rounding level: v ~ 1e-14 J
+    ("wall", "combined", {"weight": "selection"}),
+    ("small-circle", "combined", {}),             # the scaled weight
+])
+def test_a_runs_lyapunov_series_is_the_projectors_sample_by_sample(scenario: str, controller: str, options: dict) -> None:
+    r = run_scenario(scenario, controller, duration_s=1.0, **options)
+    sc = r.scenario_record
+    w = weight_by_name(sc.weight, **({"k": sc.k} if sc.weight == "scaled" else {}))
+    _agree(r.v, lyapunov_series_by_sample(load_model("paper"), w, r.q, r.dq, r.dphi))
+
+
+def test_the_lyapunov_series_names_a_weight_that_is_not_positive_definite_as_the_projector_does() -> None:
+    model = load_model("paper")
+    q = np.zeros((3, model.n))
+    q[:, 3:] = 0.5
+    with pytest.raises(Exception) as stacked:
+        lyapunov_series(model, weight_by_name("scaled", k=1e-9), q, np.ones((3, model.n)), np.zeros((3, model.n)))
+    with pytest.raises(Exception) as by_sample:
+        lyapunov_series_by_sample(model, weight_by_name("scaled", k=1e-9), q, np.ones((3, model.n)), np.zeros((3, model.n)))
+    assert type(stacked.value) is type(by_sample.value) and str(stacked.value) == str(by_sample.value)
 
 
 def test_the_runners_running_sums_equal_the_metrics_of_its_full_rate_series() -> None:
