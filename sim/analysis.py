@@ -101,20 +101,22 @@ def tasks(quick: bool = False) -> list[RunSpec]:
 
 
 # ----------------------------------------------------------------------------- Eq. 19
-def force_from_error(model: Any, t: Array, q: Array, e: Array, kp: float, kd: float) -> Array:
+def force_from_error(model: Any, t: Array, q: Array, e: Array, kp: float, kd: float, at: Any = None) -> Array:
     """Eq. 19 solved for the end-effector force from a measured error and configuration.
 
     .. math:: F_0 = (J_t H_t^{-1} J_t^T)^{-1}(\\ddot e + K_d\\dot e + K_p e)
 
     ė and ë by second-order central differences of the samples. Returns (K, 2), the force the
-    tool exerts on the environment (the paper's sign).
+    tool exerts on the environment (the paper's sign); with ``at`` (sample indices) only those
+    samples' rows, (len(at), 2), the same numbers (the differences still use every sample).
     """
     from numeric.linear_analysis import inverse_task_inertia
 
     de = np.gradient(e, t, axis=0)
     dde = np.gradient(de, t, axis=0)
     rhs = dde + kd * de + kp * e
-    return np.array([np.linalg.solve(inverse_task_inertia(model, qi), b) for qi, b in zip(q, rhs)])
+    rows = range(len(q)) if at is None else np.asarray(at, dtype=int).tolist()
+    return np.array([np.linalg.solve(inverse_task_inertia(model, q[i]), rhs[i]) for i in rows])
 
 
 def _responses(model: Any, q: Array, F0: Array, kp: float, kd: float, tt: Array) -> tuple[Array, Array]:
@@ -269,8 +271,11 @@ def lyapunov_quantity(weights: "set[str] | list[str]") -> str:
     return f"v = ½ ė_nᵀ W ė_n [{unit}]"
 
 
-def plot_analysis(runs: Runs, model: Any, outdir: Path) -> list[Figure]:
-    """Figures with captions: measured vs Eq. 19; discrepancy and decay rate vs servo; v(t) vs envelope."""
+def plot_analysis(runs: Runs, model: Any, outdir: Path, summary: "dict[str, Any] | None" = None) -> list[Figure]:
+    """Figures with captions: measured vs Eq. 19; discrepancy and decay rate vs servo; v(t) vs envelope.
+
+    ``summary``: :func:`analyse` of the same runs and model, if the caller has it (it takes seconds).
+    """
     import matplotlib
 
     matplotlib.use("Agg")
@@ -280,7 +285,8 @@ def plot_analysis(runs: Runs, model: Any, outdir: Path) -> list[Figure]:
 
     ok = {k: r for k, r in runs.items() if k.startswith("analysis/") and not isinstance(r, RunFailure) and not r.stop_reason}
     figures: list[Figure] = []
-    summary = analyse(runs, model)
+    if summary is None:
+        summary = analyse(runs, model)
     stiff = [k for k in ("analysis/step/torque", f"analysis/step/combined/{STIFF_SERVO_HZ:g}Hz") if k in ok]
     if stiff:
         fig, axes = plt.subplots(1, len(stiff), figsize=(6 * len(stiff), 4), squeeze=False)

@@ -418,8 +418,8 @@ def wall_contact_force_model(ev: Evidence) -> Finding:
     idx = np.flatnonzero(r.force > 0)
     if idx.size < 3:
         return Finding({"contact samples": int(idx.size)}, None, "too little contact to compare.")
-    F0 = force_from_error(ev.model, r.t, r.q, r.e, sc.kp, sc.kd)
-    pred = -(F0[idx] @ n)
+    F0 = force_from_error(ev.model, r.t, r.q, r.e, sc.kp, sc.kd, at=idx)  # Eq. 19 where the tool touches
+    pred = -(F0 @ n)
     meas = r.force[idx]
     rel = np.abs(pred - meas) / meas
     med = float(np.median(rel))

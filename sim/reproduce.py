@@ -10,9 +10,12 @@ whatever the number of workers.
 
 from __future__ import annotations
 
+import functools
+import os
 import time
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any, Callable
 
 from symbolic.errors import ScenarioError
 
@@ -100,6 +103,42 @@ def plan(scenarios: "tuple[str, ...] | None" = None, quick: bool = False, sweeps
     return specs
 
 
+#: The jobs :func:`_side_by_side` hands to its forked processes (set just before they fork, read by index).
+_JOBS: list[Callable[[], Any]] = []
+
+
+def _run_job(i: int) -> Any:
+    return _JOBS[i]()
+
+
+def _side_by_side(jobs: list[Callable[[], Any]], processes: int, here: Callable[[], Any]) -> list[Any]:
+    """[here(), *(job() for job in jobs)]: the jobs in ``processes`` forked processes while ``here`` runs in this one.
+
+    The figures and the sweeps' and the analysis's numbers are independent of each other and of
+    the claims, and take half a minute drawn one after another: side by side they take about
+    the longest. Forked (Linux), so every process has the runs without pickling them; each job's
+    result (figures, numbers) comes back pickled. Where fork is unavailable, or with one process
+    or no jobs, everything runs here in order. A job that raises raises here.
+    """
+    import multiprocessing
+    import sys
+
+    global _JOBS
+    if processes < 2 or len(jobs) < 2 or sys.platform != "linux" or "fork" not in multiprocessing.get_all_start_methods():
+        first = here()
+        return [first] + [job() for job in jobs]
+    from concurrent.futures import ProcessPoolExecutor
+
+    _JOBS = jobs
+    try:
+        with ProcessPoolExecutor(max_workers=min(processes, len(jobs)), mp_context=multiprocessing.get_context("fork")) as pool:
+            futures = [pool.submit(_run_job, i) for i in range(len(jobs))]
+            first = here()
+            return [first] + [f.result() for f in futures]
+    finally:
+        _JOBS = []
+
+
 def reproduce(
     out: "str | Path",
     *,
@@ -150,16 +189,31 @@ def reproduce(
     with Progress(len(cost), "reproduce", unit="runs", enabled=progress, work=sum(cost.values())) as bar:
         runs, walls = run_all(specs, workers=workers, progress=lambda key, *_: bar.done(key, cost[key]), scheduler=scheduler)
     main = {k: r for k, r in runs.items() if not k.startswith(("sensitivity/", "analysis/"))}
-    claims = evaluate(main, quick=quick, spec=spec, left_out=left_out)
     outdir = Path(out)
+    figdir = outdir / FIGURES
+
+    def sweep_figures() -> tuple[Any, list[Figure]]:
+        sens = sensitivity.summarise(runs)
+        return sens, sensitivity.plot_sensitivity(sens, figdir)
+
+    def analysis_figures() -> tuple[Any, list[Figure]]:
+        model = load_model("paper")
+        an = analysis.analyse(runs, model)
+        return an, analysis.plot_analysis(runs, model, figdir, an)
+
+    # The analysis first: the longest job (its Eq. 19 responses and K_n bounds take seconds).
+    jobs: list[Callable[[], Any]] = [analysis_figures, sweep_figures] if sweeps else []
+    jobs += [functools.partial(scenario_figures, runs, (name,), figdir) for name in names]
+    done = _side_by_side(jobs, workers if scheduler is None else min(2, os.cpu_count() or 1),
+                         lambda: evaluate(main, quick=quick, spec=spec, left_out=left_out))
+    claims, outputs = done[0], done[1:]
     sens = an = None
     figures: list[Figure] = []
     if sweeps:
-        model = load_model("paper")
-        sens = sensitivity.summarise(runs)
-        an = analysis.analyse(runs, model)
-        figures = sensitivity.plot_sensitivity(sens, outdir / FIGURES) + analysis.plot_analysis(runs, model, outdir / FIGURES)
-    scen_figs = scenario_figures(runs, names, outdir / FIGURES)
+        (an, analysis_figs), (sens, sweep_figs) = outputs[:2]
+        figures = sweep_figs + analysis_figs
+        outputs = outputs[2:]
+    scen_figs = {name: figs for out_ in outputs for name, figs in out_.items()}
     # One clock for both totals: the command line prints the number the report states.
     total = time.perf_counter() - start
     inputs = ReportInputs(runs=runs, walls=walls, claims=claims, sensitivity=sens, analysis=an, quick=quick, scenarios=names,

@@ -133,16 +133,21 @@ def run_all(
     todo = list(specs)
     _check_unique(todo)
     todo = list({s.key: s for s in todo}.values())
+    keys = len(todo)
+    # A run asked for twice under two keys (a sweep's middle point is a paper run) is made once.
+    copies = _same_runs(todo)
+    todo = [s for s in todo if s.key not in {c.key for cs in copies.values() for c in cs}]
     # Longest first: the pool then ends with short runs and both workers finish together.
     todo.sort(key=lambda s: (-s.cost, s.key))
     results: dict[str, "SimResult | RunFailure"] = {}
     walls: dict[str, float] = {}
 
     def collect(key: str, result: "SimResult | RunFailure", wall: float) -> None:
-        results[key] = result
-        walls[key] = wall
-        if progress is not None:
-            progress(key, wall, len(results), len(todo))
+        for spec, res in [(key, result)] + [(c.key, _as_copy(result, c)) for c in copies.get(key, ())]:
+            results[spec] = res
+            walls[spec] = wall
+            if progress is not None:
+                progress(spec, wall, len(results), keys)
 
     if scheduler is None and (workers == 1 or len(todo) <= 1):
         for s in todo:
@@ -172,8 +177,51 @@ def run_all(
                     os.environ.pop(k, None)
                 else:
                     os.environ[k] = v
-    ordered = {s.key: results[s.key] for s in sorted(todo, key=lambda s: s.key)}
+    ordered = {k: results[k] for k in sorted(results)}
     return ordered, {k: walls[k] for k in ordered}
+
+
+def _identity(spec: RunSpec) -> Any:
+    """What a run's result depends on (the scenario with its options applied, the controller, the
+    other options but a true-model mass scale), or None where that is not known before running it:
+    options it refuses, a robot other than the paper's (a spatial robot's scenario is adjusted
+    under the options as given, :func:`sim.scenarios.spatial_scenario`)."""
+    from .scenarios import apply_options, get_scenario, option_names
+
+    if spec.robot != "paper":
+        return None
+    names = set(option_names())
+    own = {k: v for k, v in spec.options if k in names}
+    run = tuple((k, v) for k, v in spec.options if k not in names and not (k == "mass_scale" and v == 1.0))
+    try:
+        return (spec.controller, apply_options(get_scenario(spec.scenario), **own), run)
+    except Exception:  # noqa: BLE001 -- a bad option: the run itself reports it
+        return None
+
+
+def _same_runs(specs: list[RunSpec]) -> dict[str, list[RunSpec]]:
+    """{key of the run made: the other specs that are the same run}, the run made being the first by key."""
+    seen: list[tuple[Any, RunSpec]] = []
+    copies: dict[str, list[RunSpec]] = {}
+    for s in sorted(specs, key=lambda s: s.key):
+        ident = _identity(s)
+        if ident is None:
+            continue
+        first = next((f for i, f in seen if i == ident), None)
+        if first is None:
+            seen.append((ident, s))
+        else:
+            copies.setdefault(first.key, []).append(s)
+    return copies
+
+
+def _as_copy(result: "SimResult | RunFailure", spec: RunSpec) -> "SimResult | RunFailure":
+    """The result of a run made under another key, as ``spec``'s (its own key, its own options)."""
+    from dataclasses import replace
+
+    if isinstance(result, RunFailure):
+        return replace(result, key=spec.key)
+    return replace(result, options=dict(spec.options))
 
 
 def finite(value: Any) -> float | None:
