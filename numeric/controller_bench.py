@@ -108,13 +108,15 @@ def bench_controller_step(robot: "RobotSpec | str" = "paper", calls: int = 2000,
     Returns:
         ``{"generated": µs, "pinocchio_numpy": µs, "ratio": pinocchio_numpy / generated,
         "target_ratio": 8.0, "generated_c_only": µs of the bare ctypes call of the generated
-        function as evaluate() calls it (no input copies or checks), "noop_ctypes": µs of a no-op
-        ctypes call (libc's ``abs`` through ``ctypes.CDLL``), "evaluate_over_noop": generated /
-        noop_ctypes (issue 9's target ≤ 3), "c_call_over_noop": generated_c_only / noop_ctypes (the
-        floor under evaluate_over_noop: the law's own arithmetic), "evaluate_overhead_us":
-        generated − generated_c_only (what evaluate() adds to the call: its input copies, checks
-        and the copy it returns), "max_rel_difference": between the two at the benchmarked
-        state}``. Batches of the calls are interleaved (see :func:`_interleaved_us`).
+        function as the Python closure calls it (no input copies or checks), "noop_ctypes": µs of a
+        no-op ctypes call (libc's ``abs`` through ``ctypes.CDLL``), "evaluate_over_noop": generated /
+        noop_ctypes (issue 9's target ≤ 3), "c_call_over_noop": generated_c_only / noop_ctypes,
+        "evaluate_overhead_us": generated − generated_c_only (negative when evaluate() is the C
+        function of numeric.fast_evaluate, which calls the law without ctypes), "evaluate_path":
+        ``c`` or ``python`` (the closure, where Python.h is missing), "python_evaluate" and
+        "python_evaluate_over_noop": the closure's figures beside it, "max_rel_difference": between
+        the law and the baseline at the benchmarked state}``. Batches of the calls are interleaved
+        (see :func:`_interleaved_us`).
     """
     import ctypes
 
@@ -125,7 +127,15 @@ def bench_controller_step(robot: "RobotSpec | str" = "paper", calls: int = 2000,
     dq = rng.normal(scale=0.3, size=spec.n)
     dq_c = dq + rng.normal(scale=0.01, size=spec.n)
     ref = Reference(np.array([0.9, 0.4]), np.array([0.1, -0.2]), np.array([0.3, 0.1]), rng.normal(scale=0.1, size=spec.n), np.zeros(spec.n))
+    from . import controller_codegen
+
     law = GeneratedCombinedLaw(spec, "scaled", gains, period, k=10.0, coriolis_velocity="commanded")
+    path = "c" if type(law.evaluate).__name__ == "builtin_function_or_method" else "python"
+    fast, controller_codegen._FAST_EVALUATE = controller_codegen._FAST_EVALUATE, False
+    try:  # the same law with the Python closure, its reference path
+        closure = GeneratedCombinedLaw(spec, "scaled", gains, period, k=10.0, coriolis_velocity="commanded")
+    finally:
+        controller_codegen._FAST_EVALUATE = fast
     baseline = pinocchio_combined_step(spec, gains, period, k=10.0)
 
     ours = law.step(q, dq, dq_c, ref)
@@ -139,16 +149,17 @@ def bench_controller_step(robot: "RobotSpec | str" = "paper", calls: int = 2000,
 
     noop = ctypes.CDLL(None).abs  # libc's abs: the cost of crossing into C and back
     noop.argtypes, noop.restype = (ctypes.c_int,), ctypes.c_int
-    raw, ptrs = law._call, law._ptrs  # the call evaluate() makes, without its copies and checks
+    raw, ptrs = law._call, law._ptrs  # the call the Python closure makes, without its copies and checks
     times = _interleaved_us(
         {
             # evaluate(): the flat-array call the simulation uses (step() only adds named slices).
             "generated": lambda: law.evaluate(q, dq, dq_c, ref),
+            "python_evaluate": lambda: closure.evaluate(q, dq, dq_c, ref),
             "pinocchio_numpy": lambda: baseline(q, dq, dq_c, ref),
             "generated_c_only": lambda: raw(*ptrs),
             "noop_ctypes": lambda: noop(1),
         },
-        {"generated": calls, "pinocchio_numpy": max(calls // 10, 20), "generated_c_only": calls, "noop_ctypes": calls},
+        {"generated": calls, "python_evaluate": calls, "pinocchio_numpy": max(calls // 10, 20), "generated_c_only": calls, "noop_ctypes": calls},
         repeats,
     )
     return {
@@ -163,5 +174,9 @@ def bench_controller_step(robot: "RobotSpec | str" = "paper", calls: int = 2000,
         # Its floor: the generated C alone, in the same units (evaluate() cannot go below it).
         "c_call_over_noop": times["generated_c_only"] / times["noop_ctypes"],
         "evaluate_overhead_us": times["generated"] - times["generated_c_only"],
+        "evaluate_path": path,
+        # The Python closure (the path where Python.h is missing), in the same units.
+        "python_evaluate": times["python_evaluate"],
+        "python_evaluate_over_noop": times["python_evaluate"] / times["noop_ctypes"],
         "max_rel_difference": diff,
     }

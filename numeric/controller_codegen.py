@@ -72,6 +72,9 @@ GENERATED_TASK_SIZES = (2, 3)
 _CASADI_VERSION: str = getattr(ca, "__version__", "unknown")
 _F64 = np.dtype(np.float64)
 _LAW_FILE = "law.c"
+#: Use the C evaluate (numeric.fast_evaluate) where it can be built; False: the Python closure
+#: everywhere (the reference path; tests switch it to run both).
+_FAST_EVALUATE = True
 # This module's source as it was imported, for the law's cache key: read at call time instead, a
 # process that imported the generator before an edit would file its old law under the new key.
 _OWN_DIGEST = hashlib.sha256(Path(__file__).read_bytes()).hexdigest()
@@ -499,12 +502,20 @@ def _evaluator(law: GeneratedCombinedLaw) -> Callable[[Any, Any, Any, Reference]
             raise fail(rc)
         kappa = out_view[kappa_at]
         if not 0.0 < kappa <= max_condition:  # also NaN
-            raise SingularityError(
-                f"J W⁻¹ Jᵀ under the {weight} weight has condition number {kappa if kappa > 0 else math.inf:.3g}, "
-                f"above the limit {max_condition:.3g}: J is (nearly) singular at q = {views[0].tolist()}. "
-                f"Use the NumPy law with damping=λ > 0 for a damped inverse",
-                condition_number=kappa if kappa > 0 else math.inf,
-            )
+            raise singular(kappa)
         return copy()
 
-    return evaluate
+    def singular(kappa: float) -> SingularityError:
+        return SingularityError(
+            f"J W⁻¹ Jᵀ under the {weight} weight has condition number {kappa if kappa > 0 else math.inf:.3g}, "
+            f"above the limit {max_condition:.3g}: J is (nearly) singular at q = {views[0].tolist()}. "
+            f"Use the NumPy law with damping=λ > 0 for a damped inverse",
+            condition_number=kappa if kappa > 0 else math.inf,
+        )
+
+    from .fast_evaluate import evaluator
+
+    base = law._in.ctypes.data
+    offsets = tuple((v.ctypes.data - base) // _F64.itemsize for v in views[:8])
+    fast = evaluator(law, offsets, evaluate, fail, singular) if _FAST_EVALUATE else None
+    return evaluate if fast is None else fast

@@ -135,7 +135,63 @@ def test_generated_source_carries_the_robot_hash_and_is_cached_per_weight() -> N
     assert combined_law_source(spec, "scaled") == sources["scaled"]  # cached: the same entry
 
 
-def test_generated_law_reports_non_finite_inputs_and_bad_weights() -> None:
+@pytest.fixture(params=["c", "python"])
+def evaluate_path(request: pytest.FixtureRequest, monkeypatch: pytest.MonkeyPatch) -> str:
+    """Run a test on the C evaluate (numeric.fast_evaluate) and on the Python closure."""
+    import numeric.controller_codegen as codegen
+    from numeric import fast_evaluate
+
+    if request.param == "c" and not fast_evaluate.available():
+        pytest.skip("no C compiler or no Python.h: the C evaluate cannot be built here")
+    monkeypatch.setattr(codegen, "_FAST_EVALUATE", request.param == "c")
+    return str(request.param)
+
+
+def test_the_c_and_python_evaluate_give_the_same_bits_and_the_same_errors() -> None:
+    import numeric.controller_codegen as codegen
+    from numeric import fast_evaluate
+
+    if not fast_evaluate.available():
+        pytest.skip("no C compiler or no Python.h: the C evaluate cannot be built here")
+    fast = GeneratedCombinedLaw(MODEL.spec, "selection", GAINS, 1e-3, max_condition=50.0)
+    assert type(fast.evaluate).__name__ == "builtin_function_or_method"  # the C path is the one in use
+    codegen._FAST_EVALUATE = False
+    try:
+        slow = GeneratedCombinedLaw(MODEL.spec, "selection", GAINS, 1e-3, max_condition=50.0)
+    finally:
+        codegen._FAST_EVALUATE = True
+    assert type(slow.evaluate).__name__ == "function"
+    for q, dq, dq_c, ref in random_cases(N, 30, seed=21):
+        for rr in (ref, ref._replace(dphi=None), ref._replace(ddphi=None)):
+            outs = []
+            for law in (fast, slow):
+                try:
+                    outs.append(law.evaluate(q, dq, dq_c, rr))
+                except Exception as exc:  # noqa: BLE001 - the two must fail alike
+                    outs.append((type(exc), str(exc)))
+            if isinstance(outs[0], tuple):
+                assert outs[0] == outs[1]
+            else:
+                assert np.array_equal(outs[0], outs[1])
+                assert outs[0] is not fast._out and not np.shares_memory(outs[0], fast._out)  # a fresh array
+    q, dq, dq_c, ref = next(random_cases(N, 1, seed=22))
+    bad_inputs = [([q, dq, dq_c, (ref.r, ref.dr, ref.ddr, None, None)], StateError),  # a tuple, not a Reference
+                  ([q.astype(int), dq, dq_c, ref], None), ([q[:3], dq, dq_c, ref], StateError),
+                  ([q, np.where(np.arange(N) == 1, np.nan, dq), dq_c, ref], StateError), ([q, dq, dq_c], TypeError)]
+    for args, expected in bad_inputs:
+        got = []
+        for law in (fast, slow):
+            try:
+                got.append(law.evaluate(*args))
+            except Exception as exc:  # noqa: BLE001
+                got.append((type(exc), "wrong arity" if isinstance(exc, TypeError) else str(exc)))
+        if expected is None:
+            assert np.array_equal(got[0], got[1])
+        else:
+            assert got[0] == got[1] and got[0][0] is expected, got
+
+
+def test_generated_law_reports_non_finite_inputs_and_bad_weights(evaluate_path: str) -> None:
     law = GeneratedCombinedLaw(MODEL.spec, "scaled", GAINS, 1e-3)
     q, dq, dq_c, ref = next(random_cases(N, 1, seed=16))
     bad = dq.copy()
@@ -164,7 +220,7 @@ def test_bench_controller_step_reports_both_sides_of_one_law() -> None:
     assert out["evaluate_overhead_us"] == pytest.approx(out["generated"] - out["generated_c_only"])
 
 
-def test_a_generated_step_depends_only_on_its_own_inputs_not_on_the_calls_before() -> None:
+def test_a_generated_step_depends_only_on_its_own_inputs_not_on_the_calls_before(evaluate_path: str) -> None:
     """evaluate() skips re-zeroing an absent φ̇, φ̈ and takes a checked path for inputs it must convert:
     whatever order they come in, each step equals a fresh law's, bit for bit."""
     law = GeneratedCombinedLaw(MODEL.spec, "scaled", GAINS, 1e-3)
