@@ -120,15 +120,21 @@ class _AccelerationLaw:
         return ddq_c, H, Cdq, g, x, e
 
 
-def _why_not_generated(model: NumericModel, weight: Weight, damping: float | None) -> str | None:
-    """Why no generated law serves this configuration (None: one does)."""
+def _why_not_generated(model: NumericModel, weight: Weight, damping: float | None,
+                       task_sizes: "tuple[int, ...] | None" = None) -> str | None:
+    """Why no generated law serves this configuration (None: one does).
+
+    ``task_sizes``: the task dimensions m the law is written for (default the combined law's,
+    :data:`numeric.controller_codegen.GENERATED_TASK_SIZES`).
+    """
     from .controller_codegen import GENERATED_TASK_SIZES, GENERATED_WEIGHTS
 
+    sizes = GENERATED_TASK_SIZES if task_sizes is None else task_sizes
     if weight.name not in GENERATED_WEIGHTS:
         return f"the {weight.name} weight has no generated law (generated: {', '.join(GENERATED_WEIGHTS)})"
-    if model.m not in GENERATED_TASK_SIZES:
+    if model.m not in sizes:
         # Its κ(J W⁻¹ Jᵀ) is a closed form of a 2 × 2 or 3 × 3 matrix, and its error r − x (numeric.controller_codegen).
-        return f"the generated law is written for tool-point tasks (m = 2 or 3); this robot's task has m = {model.m}"
+        return f"the generated law is written for tool-point tasks (m = {' or '.join(map(str, sizes))}); this robot's task has m = {model.m}"
     if damping is not None:
         return "the generated law has no damped inverse"
     if build.find_compiler() is None:
@@ -136,11 +142,12 @@ def _why_not_generated(model: NumericModel, weight: Weight, damping: float | Non
     return None
 
 
-def _use_generated(model: NumericModel, weight: Weight, backend: str, damping: float | None) -> bool:
+def _use_generated(model: NumericModel, weight: Weight, backend: str, damping: float | None,
+                   task_sizes: "tuple[int, ...] | None" = None) -> bool:
     """Whether ``backend`` asks for a generated law that can be had; ScenarioError if asked for and impossible."""
     if backend not in BACKENDS:
         raise ScenarioError(f"backend is {backend!r}; choose one of {BACKENDS}")
-    why = _why_not_generated(model, weight, damping)
+    why = _why_not_generated(model, weight, damping, task_sizes)
     if backend == "numpy" or (backend == "auto" and why is not None):
         return False
     if why is not None:

@@ -43,8 +43,8 @@ class FixedArmController:
     ) -> None:
         self.law = _AccelerationLaw(model, _as_weight(weight, k), gains, damping, max_condition)
         self._gen: Any = None
-        if _use_generated(model, self.law.weight, backend, damping):
-            from .law_codegen import GeneratedFixedArmLaw
+        if backend != "numpy" and _use_generated(model, self.law.weight, backend, damping, task_sizes=(2,)):
+            from .law_codegen import GeneratedFixedArmLaw  # written for planar tool points (m = 2)
 
             self._gen = GeneratedFixedArmLaw(model.spec, self.law.weight.name, gains, max_condition=max_condition)
         self.backend = "numpy" if self._gen is None else "generated"

@@ -47,7 +47,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from symbolic.codegen import FunctionSpec, banner_lines, c_source, layout, safe_label
-from symbolic.errors import SingularityError, StateError, WeightError
+from symbolic.errors import ScenarioError, SingularityError, StateError, WeightError
 from symbolic.model import derive
 from symbolic.robot import RobotSpec
 
@@ -243,7 +243,7 @@ class _Binding:
     def __init__(self, spec: RobotSpec, law: str, weight: str, max_condition: float) -> None:
         self.max_condition = check_max_condition(max_condition)  # before the library is built
         if spec.m != 2:
-            raise StateError(f"the generated {law} law is written for m = 2 tasks; this robot's task has m = {spec.m}")
+            raise ScenarioError(f"the generated {law} law is written for planar tool points (m = 2); this robot's task has m = {spec.m}")
         self.spec, self.law, self.weight = spec, law, weight
         self.n, self.m, self.nv = spec.n, spec.m, spec.nv
         lib = law_library(spec, law, weight)

@@ -45,8 +45,8 @@ class VelocityController:
         _check_options(period, "measured")
         self.law = _AccelerationLaw(model, _as_weight(weight, k), gains, damping, max_condition)
         self._gen: Any = None
-        if _use_generated(model, self.law.weight, backend, damping):
-            from .law_codegen import GeneratedVelocityLaw
+        if backend != "numpy" and _use_generated(model, self.law.weight, backend, damping, task_sizes=(2,)):
+            from .law_codegen import GeneratedVelocityLaw  # written for planar tool points (m = 2)
 
             w = self.law.weight
             self._gen = GeneratedVelocityLaw(model.spec, w.name, gains, k=getattr(w, "k", DEFAULT_SCALED_K),

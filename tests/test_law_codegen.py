@@ -218,3 +218,17 @@ def test_the_laws_report_non_finite_inputs_by_name_and_kappa_above_the_limit() -
     vel = GeneratedVelocityLaw(MODEL.spec, "identity", GAINS, max_condition=1.0 + 1e-9)
     with pytest.raises(SingularityError, match="above the limit"):
         vel.evaluate(q, ref)
+
+
+def test_a_spatial_tool_point_task_keeps_the_numpy_law_the_generated_ones_are_planar() -> None:
+    from types import SimpleNamespace
+
+    from numeric.controller_base import _use_generated
+    from numeric.weights import weight_by_name
+
+    spatial = SimpleNamespace(m=3)  # a robot file's tool point in space (the combined law has m = 2 and 3)
+    inertia = weight_by_name("inertia")
+    assert _use_generated(spatial, inertia, "auto", None)  # type: ignore[arg-type]
+    assert not _use_generated(spatial, inertia, "auto", None, task_sizes=(2,))  # type: ignore[arg-type]
+    with pytest.raises(ScenarioError, match=r"m = 2\); this robot's task has m = 3"):
+        _use_generated(spatial, inertia, "generated", None, task_sizes=(2,))  # type: ignore[arg-type]
