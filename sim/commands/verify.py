@@ -187,7 +187,7 @@ def _derive_before_fork(spec: Any) -> None:
 
     try:
         derive(spec)
-    except Exception:  # noqa: BLE001 -- each process derives again and reports it as it always has
+    except Exception:  # each process derives it again and reports the failure as it always has
         pass
 
 
