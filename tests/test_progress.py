@@ -44,7 +44,15 @@ def test_a_real_terminal_that_reports_no_size_still_gets_the_bar():
             bar.done("wall/torque")
             bar.done("wall/combined")
         stream.flush()
-        drawn = os.read(master, 65536).decode("utf-8", "replace")
+        # A pty hands written bytes to its master side from a kernel work queue: on a loaded
+        # machine one read can come before the last line, so read until it is there (or 10 s pass).
+        import select
+        import time
+
+        drawn, deadline = "", time.monotonic() + 10.0
+        while "2/2 runs, last: wall/combined" not in drawn and time.monotonic() < deadline:
+            if select.select([master], [], [], 0.2)[0]:
+                drawn += os.read(master, 65536).decode("utf-8", "replace")
     os.close(master)
     assert "2/2 runs, last: wall/combined" in drawn
 
