@@ -117,6 +117,10 @@ def run_all(
 ) -> tuple[dict[str, "SimResult | RunFailure"], dict[str, float]]:
     """Run every spec (duplicates of a key once) and return ({key: result}, {key: wall s}).
 
+    Specs of the same run under different keys (the same scenario with its options applied, the
+    same controller and run options; a mass scale of 1 is the true model) are made once, and each
+    key gets the result with its own options (and the run's wall time).
+
     Args:
         specs: the runs.
         workers: worker processes of the local Dask cluster (1: run in this process, no cluster).
