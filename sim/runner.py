@@ -277,8 +277,10 @@ def _controller_options(scenario: Scenario, controller: str, run: dict[str, Any]
         opts["period"] = 1.0 / scenario.rate_hz
     if controller == "velocity" and scenario.velocity_loop_hz is not None:
         opts["bandwidth_hz"] = scenario.velocity_loop_hz
-    if controller in ("combined", "torque"):
-        opts["backend"] = run.get("backend", "auto")
+    # Every controller's law is generated where it can be: the combined and torque laws run by the
+    # GeneratedDriver (numeric.controller_codegen), the velocity and fixed-arm laws inside their
+    # controllers (numeric.law_codegen), which take the NumPy law where theirs cannot serve.
+    opts["backend"] = run.get("backend", "auto")
     if controller == "combined":
         opts["coriolis_velocity"] = scenario.coriolis_velocity
         if run.get("resync") is not None:
@@ -304,6 +306,8 @@ def _use_generated(controller: str, scenario: Scenario, run: dict[str, Any], m: 
     backend = run.get("backend", "auto")
     if backend not in ("auto", "generated", "numpy"):
         raise ScenarioError(f"backend {backend!r} is not one of auto, generated, numpy")
+    if controller in ("velocity", "fixed"):
+        return False  # no GeneratedDriver: their generated law is the controller's own (it refuses what it cannot do)
     possible = (controller in ("combined", "torque") and scenario.weight in GENERATED_WEIGHTS
                 and run.get("damping") is None and m in GENERATED_TASK_SIZES and build.find_compiler() is not None)
     if backend == "generated" and not possible:
@@ -350,8 +354,8 @@ def run_scenario(scenario: "str | Scenario", controller: str, robot: "str | Robo
             ``radius``, ``period``, ``kp``, ``kd``, ``kn``, ``weight``, ``k``, ``rate_hz``,
             ``seed``, ``servo_bandwidth_hz``, ``servo_delay_steps``, ...) and run options
             (:data:`RUN_OPTIONS`): ``mass_scale`` (the controller's model has every mass × this:
-            model mismatch), ``backend`` (``auto``/``generated``/``numpy`` for torque and
-            combined control), ``loop`` (``auto``/``native``/``python``: the generated law's periods
+            model mismatch), ``backend`` (``auto``/``generated``/``numpy``: the controller's law in
+            generated C or in NumPy), ``loop`` (``auto``/``native``/``python``: the generated law's periods
             in C, :mod:`sim.native`, or in the reference Python loop), ``coriolis_velocity``, ``resync`` (combined control), ``damping``
             (damped J#), ``max_condition`` (stop with SingularityError above this condition number
             of J W⁻¹ Jᵀ; default :data:`RUN_MAX_CONDITION`, which stops the fixed arm at its
@@ -473,7 +477,7 @@ def run_scenario(scenario: "str | Scenario", controller: str, robot: "str | Robo
         force=series["force"], platform_command=series["cmd"], actuation=series["actuation"], dphi=series["dphi"], v=v,
         diverged=out.diverged, stop_reason=out.stop_reason, warnings=plant.warnings(),
         wall_s=wall_s, realtime_factor=sim_s / wall_s if wall_s > 0 else math.inf,
-        backend="generated" if generated else "numpy", loop=loop, circle_centre=centre,
+        backend="generated" if generated or getattr(ctrl, "backend", "numpy") == "generated" else "numpy", loop=loop, circle_centre=centre,
         plausibility=sc.plausibility() + (limit_remarks(spec, series["t"], series["q"], series["actuation"])  # type: ignore[arg-type]
                                           if spatial else []),
         walls=plant.walls, obstacles=plant.obstacles, forces=plant.forces,

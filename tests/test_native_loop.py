@@ -115,4 +115,6 @@ def test_native_refuses_what_it_cannot_run() -> None:
     with pytest.raises(ScenarioError, match="option loop must be one of auto, native, python"):
         run_scenario("slow-circle", "combined", loop="c", duration_s=0.1)
     assert run_scenario("slow-circle", "combined", duration_s=0.1).loop == "native"  # the default where it can
-    assert run_scenario("slow-circle", "velocity", duration_s=0.1).loop == "python"
+    velocity = run_scenario("slow-circle", "velocity", duration_s=0.1)
+    assert (velocity.loop, velocity.backend) == ("python", "generated")  # its law is C, its loop Python
+    assert run_scenario("small-circle", "fixed", duration_s=0.1).backend == "generated"

@@ -81,7 +81,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     g.add_argument("--sonar-noise", type=float, help="sonar range noise, standard deviation (m)")
     r = p.add_argument_group("run options")
     r.add_argument("--mass-scale", type=float, help="the controller's model has every mass × this (model mismatch)")
-    r.add_argument("--backend", choices=("auto", "generated", "numpy"), help="torque/combined law: generated C or NumPy")
+    r.add_argument("--backend", choices=("auto", "generated", "numpy"), help="every controller's law: generated C or NumPy (auto: C where it can be had)")
     r.add_argument("--loop", choices=("auto", "native", "python"),
                    help="generated law's periods in C (native, the default where it can) or in the reference Python loop")
     r.add_argument("--damping", type=float, help="damped generalized inverse with this λ")
