@@ -10,6 +10,7 @@ from __future__ import annotations
 import json
 import os
 import random
+import sys
 import types
 
 import numpy as np
@@ -167,9 +168,22 @@ def _json(capsys, *args):
     return code, json.loads(capsys.readouterr().out)
 
 
+def _fork_here(monkeypatch) -> None:
+    """Let verify fork its proofs even from a pytest-xdist worker (whose execnet threads make it
+    refuse to): the child runs only the proofs, which take no lock those threads could hold.
+    Without this the forked path would be skipped wherever the suite runs with -n."""
+    import multiprocessing
+    import threading
+
+    if not (sys.platform.startswith("linux") and len(os.sched_getaffinity(0)) >= 2
+            and "fork" in multiprocessing.get_all_start_methods()):
+        pytest.skip("no second core (or fork) here: verify runs the proofs in its own process")
+    monkeypatch.setattr(threading, "active_count", lambda: 1)
+    assert verify_command._second_core()
+
+
 def test_proofs_beside_the_checks_give_the_verdicts_of_proofs_run_after_them(capsys, monkeypatch):
-    if not verify_command._second_core():
-        pytest.skip("no second core (or fork) here: verify runs the proofs after the checks")
+    _fork_here(monkeypatch)
     code, beside = _json(capsys, *QUICK)
     monkeypatch.setattr(verify_command, "_second_core", lambda: False)
     code_serial, serial = _json(capsys, *QUICK)
@@ -180,8 +194,7 @@ def test_proofs_beside_the_checks_give_the_verdicts_of_proofs_run_after_them(cap
 def test_a_proofs_process_that_dies_fails_verify(capsys, monkeypatch):
     import proofs
 
-    if not verify_command._second_core():
-        pytest.skip("no second core (or fork) here: the proofs run in this process")
+    _fork_here(monkeypatch)
     # Only the forked child runs this (it would end the test run in this process).
     monkeypatch.setattr(proofs, "run_all", lambda robot="paper": os._exit(3), raising=False)
     code, doc = _json(capsys, *QUICK)
