@@ -403,18 +403,25 @@ def check_layout(lib: Any, expected: Sequence[int], label: str) -> None:
         )
 
 
-def helper_library(label: str, source: bytes, cflags: Sequence[str], libs: Sequence[str], key_parts: Sequence[str]) -> Any:
+def helper_library(label: str, source: bytes, includes: Sequence[Path], cflags: Sequence[str], libs: Sequence[str],
+                   key_parts: Sequence[str]) -> Any:
     """A hand-written helper library (not generated code), compiled once into the verified cache.
 
     For C of the toolkit's own that builds against another package's headers (MuJoCo's for the
-    native loop, CPython's and NumPy's for the fast evaluate): ``cflags`` come before the source
-    and ``libs`` after it on the compiler's command line. The entry is keyed by the source, the
-    compiler, the flags and ``key_parts`` (what the headers and libraries are: their versions and
-    digests), and loaded, like every library here, from the verified bytes.
+    native loop, CPython's and NumPy's for the fast evaluate): ``includes`` are the header folders
+    (``-I``), ``cflags`` come before the source and ``libs`` after it on the compiler's command
+    line. The entry is keyed by the source, the compiler, the flags, the digest of every header
+    under ``includes`` and ``key_parts`` (the versions and paths of what it links or runs
+    against), and loaded, like every library here, from the verified bytes.
     """
     cc = _compiler()
-    key = cache_key(label, hashlib.sha256(source).hexdigest(), _compiler_identity(cc), " ".join(cflags), " ".join(libs),
-                    *key_parts)
+    headers = hashlib.sha256()
+    for folder in includes:
+        for header in sorted(Path(folder).rglob("*.h")):
+            headers.update(str(header.relative_to(folder)).encode() + b"\0" + header.read_bytes())
+    flags = [*cflags, *(f"-I{folder}" for folder in includes)]
+    key = cache_key(label, hashlib.sha256(source).hexdigest(), _compiler_identity(cc), " ".join(flags), " ".join(libs),
+                    headers.hexdigest(), *key_parts)
     meta = {"kind": label}
     entry = cache.lookup(key, meta)
     if entry is None:
@@ -422,11 +429,9 @@ def helper_library(label: str, source: bytes, cflags: Sequence[str], libs: Seque
         try:
             c_file, so_file = folder / f"{label}.c", folder / f"{label}.so"
             c_file.write_bytes(source)
-            cmd = [cc, *cflags, "-o", str(so_file), str(c_file), *libs]
-            done = subprocess.run(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, check=False)
-            if done.returncode != 0:
-                raise CompilerError(f"`{' '.join(cmd)}` failed ({done.returncode}):\n{done.stderr.decode(errors='replace')[-2000:]}")
-            data = so_file.read_bytes()
+            cmd = [cc, *flags, "-o", str(so_file), str(c_file), *libs]
+            process = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+            data = Compilation(process, so_file, so_file, cmd).wait().read_bytes()
         finally:
             shutil.rmtree(folder, ignore_errors=True)
         entry = cache.publish(key, {f"{label}.so": data}, meta)

@@ -350,12 +350,9 @@ class GeneratedCombinedLaw:
         self._proj_fn = lib.cc_projection
         self._proj_fn.argtypes = (ctypes.c_void_p, ctypes.c_void_p)
         self._proj_fn.restype = ctypes.c_int
-        # PYFUNCTYPE keeps the GIL across the call, where a CDLL function releases and retakes it
-        # (measurable next to ~2 µs of C); the law is pure arithmetic on the two buffers.
-        address = ctypes.cast(lib.cc_step, ctypes.c_void_p).value
-        if not address:  # pragma: no cover - a loaded library's symbol has an address
-            raise RuntimeError(f"generated combined law ({weight} weight): cc_step has no address")
-        self._call = ctypes.PYFUNCTYPE(ctypes.c_int, ctypes.c_void_p, ctypes.c_void_p)(address)
+        # The GIL stays held across the call, where a CDLL function releases and retakes it
+        # (measurable next to ~1 µs of C); the law is pure arithmetic on the two buffers.
+        self._call = build.gil_function(lib, "cc_step", ctypes.c_int, ctypes.c_void_p, ctypes.c_void_p)
         n, m = self.n, self.m
         sizes = [n, n, n, m, m, m, n, n, m * m, m * m, n * n, 4]
         self._in = np.zeros(sum(sizes))
@@ -417,7 +414,9 @@ def _evaluator(law: GeneratedCombinedLaw) -> Callable[[Any, Any, Any, Reference]
     buffer, the cheapest copy measured (NumPy's ``[:]`` or ``[...]`` assignment, ``np.copyto``
     and one ``np.concatenate`` of all six cost more). Most of a copy is NumPy exporting the
     source's buffer, ~0.2 µs an input: seven copies cost more than two no-op ctypes calls, which is
-    why ``evaluate()`` cannot come near three of them. That copy is also the check: it takes only
+    why, where it can be built, the C function of :mod:`numeric.fast_evaluate` (which reads the
+    inputs through NumPy's C API) is returned instead, with this closure behind it for the inputs it
+    does not take as they are. That copy is also the check: it takes only
     a 1-D buffer of native doubles ('d') of the slot's length, and raises for anything else
     (complex, boolean, string, object or integer arrays, other shapes, lists, scalars) before
     writing, so such an input falls to ``checked``, the previous path with its named errors, and is

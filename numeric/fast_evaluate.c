@@ -30,15 +30,18 @@ typedef struct {
     PyObject *slow, *fail, *singular, *keep;
 } evaluator;
 
-static void evaluator_free(PyObject *capsule) {
-    evaluator *e = (evaluator *)PyCapsule_GetPointer(capsule, "cc_evaluator");
-    if (!e) return;
+static void release(evaluator *e) {
     Py_XDECREF(e->reference_type);
     Py_XDECREF(e->slow);
     Py_XDECREF(e->fail);
     Py_XDECREF(e->singular);
     Py_XDECREF(e->keep);
     PyMem_Free(e);
+}
+
+static void evaluator_free(PyObject *capsule) {
+    evaluator *e = (evaluator *)PyCapsule_GetPointer(capsule, "cc_evaluator");
+    if (e) release(e);
 }
 
 /* Copy `o` into the slot if it is an exact float64 ndarray of `size` entries laid end to end. */
@@ -133,12 +136,7 @@ PyObject *cc_make_evaluator(void *law, double *in, double *out, PyObject *sizes,
     e->keep = Py_NewRef(keep);
     PyObject *capsule = PyCapsule_New(e, "cc_evaluator", evaluator_free);
     if (!capsule) {
-        Py_DECREF(e->reference_type);
-        Py_DECREF(e->slow);
-        Py_DECREF(e->fail);
-        Py_DECREF(e->singular);
-        Py_DECREF(e->keep);
-        PyMem_Free(e);
+        release(e);
         return NULL;
     }
     PyObject *fn = PyCFunction_New(&evaluate_def, capsule);

@@ -20,7 +20,6 @@ from __future__ import annotations
 
 import ctypes
 import functools
-import hashlib
 import sys
 import sysconfig
 from pathlib import Path
@@ -52,15 +51,8 @@ def _maker() -> Any:
     includes = _includes()
     if includes is None or build.find_compiler() is None:
         return None
-    python, numpy_include = includes
-    headers = hashlib.sha256()
-    for folder in includes:
-        for header in sorted(folder.rglob("*.h")):
-            headers.update(str(header.relative_to(folder)).encode() + b"\0" + header.read_bytes())
-    lib = build.helper_library(
-        "fast-evaluate", SOURCE.read_bytes(), (*_CFLAGS, "-I", str(python), "-I", str(numpy_include)), (),
-        (sys.version, str(sysconfig.get_config_var("EXT_SUFFIX")), np.__version__, headers.hexdigest()),
-    )
+    lib = build.helper_library("fast-evaluate", SOURCE.read_bytes(), includes, _CFLAGS, (),
+                               (sys.version, str(sysconfig.get_config_var("EXT_SUFFIX")), np.__version__))
     p = ctypes.py_object
     return build.gil_function(lib, "cc_make_evaluator", p, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p, p, p,
                               ctypes.c_double, p, p, p, p, p)

@@ -248,11 +248,8 @@ class _Binding:
         self.n, self.m, self.nv = spec.n, spec.m, spec.nv
         lib = law_library(spec, law, weight)
         self._lib = lib  # keeps the library mapped while its function lives
-        address = ctypes.cast(lib.cc_step, ctypes.c_void_p).value
-        if not address:  # pragma: no cover - a loaded library's symbol has an address
-            raise RuntimeError(f"generated {law} law ({weight} weight): cc_step has no address")
-        # PYFUNCTYPE keeps the GIL across the call (numeric.controller_codegen says why).
-        self._call = ctypes.PYFUNCTYPE(ctypes.c_int, ctypes.c_void_p, ctypes.c_void_p)(address)
+        # The GIL stays held across the call (numeric.controller_codegen says why).
+        self._call = build.gil_function(lib, "cc_step", ctypes.c_int, ctypes.c_void_p, ctypes.c_void_p)
         sizes, outs = _sizes(spec, law)
         self._in = np.zeros(sum(sizes))
         offsets = np.concatenate([[0], np.cumsum(sizes)]).astype(int)

@@ -206,6 +206,7 @@ class GeneratedDriver:
 
     def __init__(self, spec: Any, controller: str, weight: str, gains: Gains, period: float, k: float,
                  coriolis_velocity: str = "commanded", resync: bool = False, max_condition: float = MAX_CONDITION) -> None:
+        from numeric.build import gil_function
         from numeric.controller_codegen import combined_law_library
 
         if controller not in ("combined", "torque"):
@@ -215,12 +216,9 @@ class GeneratedDriver:
         self.max_condition = float(max_condition)
         lib = combined_law_library(spec, weight)
         self._lib = lib  # keep the library loaded while the function pointer lives
-        # PYFUNCTYPE keeps the GIL across the call (a CDLL function releases and retakes it each
-        # step); the law is pure arithmetic on the two buffers.
-        address = ctypes.cast(lib.cc_step, ctypes.c_void_p).value
-        if not address:  # pragma: no cover - a loaded library's symbol has an address
-            raise RuntimeError(f"the generated {controller} law's cc_step has no address")
-        self.fn = ctypes.PYFUNCTYPE(ctypes.c_int, ctypes.c_void_p, ctypes.c_void_p)(address)
+        # The GIL stays held across the call (a CDLL function releases and retakes it each step);
+        # the law is pure arithmetic on the two buffers.
+        self.fn = gil_function(lib, "cc_step", ctypes.c_int, ctypes.c_void_p, ctypes.c_void_p)
         ins, outs = _casadi_layout(lib, "combined_step")
         expected = {"q": n, "dq": n, "dqc": n, "r": m, "dr": m, "ddr": m, "dphi": n, "ddphi": n,
                     "Kp": m * m, "Kd": m * m, "Kn": n * n, "params": 4}

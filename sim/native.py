@@ -25,7 +25,6 @@ from __future__ import annotations
 import ctypes
 import functools
 import glob
-import hashlib
 import time
 from contextlib import contextmanager
 from pathlib import Path
@@ -101,12 +100,8 @@ def native_library() -> Any:
     from numeric import build
 
     include, libmujoco, version = _mujoco_files()
-    headers = hashlib.sha256()
-    for header in sorted((include / "mujoco").glob("*.h")):
-        headers.update(header.name.encode() + b"\0" + header.read_bytes())
-    lib = build.helper_library("native-loop", NATIVE_SOURCE.read_bytes(), (*_CFLAGS, "-I", str(include)),
-                               (str(libmujoco), f"-Wl,-rpath,{libmujoco.parent}", "-lm"),
-                               (version, headers.hexdigest(), str(libmujoco)))
+    lib = build.helper_library("native-loop", NATIVE_SOURCE.read_bytes(), (include,), _CFLAGS,
+                               (str(libmujoco), f"-Wl,-rpath,{libmujoco.parent}", "-lm"), (version, str(libmujoco)))
     size = lib.cc_native_record_size
     size.restype, size.argtypes = _I64, ()
     if size() != ctypes.sizeof(_Run):
@@ -283,20 +278,17 @@ def native_loop(plant: Plant, drv: GeneratedDriver, REF: Array, steps: int, rec:
             path.fifo.extend(line[i] for i in order)
     out.max_force, out.max_wall, out.max_contact, out.contact_steps = r.max_force, r.max_wall, r.max_contact, r.contact_steps
     out.k_done, out.sum_e, out.max_e, out.last_e = k, r.sum_e, r.max_e, r.last_e
+    plant.t = r.plant_t  # the time of the last step that was taken whole (a diverged one is not)
     if r.status == _DIVERGED:
-        plant.t = r.plant_t
         try:
             plant._diverged(r.t_after)
             raise DivergenceError("the native loop reported a divergence the plant does not see")  # pragma: no cover
         except DivergenceError as exc:
             out.diverged, out.error, out.stop_reason = True, exc, f"diverged: {exc}"
-    else:
-        plant.t = r.plant_t
-        if r.status in (_SINGULAR, _LAW_FAILED):
-            drv.q_in[:], drv.dq_in[:] = plant.q, plant.dq  # as the Python loop left them for the message
-            exc2: Exception = drv.singular(r.kappa) if r.status == _SINGULAR else drv.fail(int(r.law_rc))
-            out.error = exc2
-            out.stop_reason = f"controller stopped at t = {k * plant.dt:.4f} s: {type(exc2).__name__}: {exc2}"
+    elif r.status in (_SINGULAR, _LAW_FAILED):  # the law's input holds the q, q̇ the messages name
+        exc2: Exception = drv.singular(r.kappa) if r.status == _SINGULAR else drv.fail(int(r.law_rc))
+        out.error = exc2
+        out.stop_reason = f"controller stopped at t = {k * plant.dt:.4f} s: {type(exc2).__name__}: {exc2}"
     return out
 
 

@@ -75,7 +75,8 @@ typedef struct {
 
 int64_t cc_native_record_size(void) { return (int64_t)sizeof(cc_run); }
 
-/* ‖v‖ as math.hypot computes it for the figures (to the last bits: only metrics use it). */
+/* ‖v‖ for the figures: hypot for a planar task (as math.hypot), else the plain root of the sum
+ * of squares, which may differ from math.hypot's in the last bit (only metrics use it). */
 static double norm(const double *v, int64_t k) {
     if (k == 2) return hypot(v[0], v[1]);
     double s = 0.0;
