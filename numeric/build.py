@@ -77,6 +77,7 @@ _GENERATOR_MODULES = (
     "lagrangian",
     "model",
     "codegen",
+    "operators",
     "casadi_python",
     "robot",
     "spatial/spec",

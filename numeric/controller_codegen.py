@@ -17,12 +17,18 @@ state q̇_c ← (q̇_c or q̇) + T q̈_c (see :mod:`numeric.controllers` for the
 The step never forms N or Ṅ: it applies them to vectors, N w = w − J#(J w) and Ṅ in closed
 form, Ṅ = −(J̇# J + J# J̇) with J̇# from Ḃ = W⁻¹(J̇ᵀ − Ẇ B), B = W⁻¹Jᵀ, Ẇ from the model's Ḣ, at the
 cost of one more solve with W's factor (CasADi's forward derivative of N through the
-factorisation takes 1,500 operations more: 4,089 against 2,547 for the paper robot's scaled
-weight). The ``projection`` function keeps Ṅ as that forward derivative (``jtimes``), an
-independent route the tests hold the step's closed form to, as they hold both to
-:mod:`numeric.projectors` and to central differences. W⁻¹Jᵀ comes from a symbolic LDLᵀ
-factorisation (no square roots, no pivoting: W is symmetric positive definite for the generated
-weights, and H_t for the selection weight).
+factorisation took 1,500 operations more, 4,089 against 2,547, for the paper robot's scaled
+weight). The ``projection`` function keeps Ṅ as that forward derivative (``jtimes``) of N built
+from the model's own matrices, an independent route the tests hold the step's closed form to, as
+they hold both to :mod:`numeric.projectors` and to central differences. W⁻¹Jᵀ comes from a
+symbolic LDLᵀ factorisation (no square roots, no pivoting: W is symmetric positive definite for
+the generated weights, and H_t for the selection weight).
+
+The step never forms C or Ḣ either: it applies them (v ↦ C v, Y ↦ Ḣ Y). For a planar robot it
+takes H, x, J, J̇ and both products from :mod:`symbolic.operators`' sweeps along the chain,
+the same values to rounding at fewer operations (the paper robot's scaled weight: 2,547 → 1,811;
+its step then costs about 0.85 µs on this project's 2-core machine, against MuJoCo's 5.3 µs
+step of the plant); a spatial robot's law applies its model's matrices.
 
 The C file is written to the private cache (:mod:`numeric.cache`) in an entry keyed by the
 robot's content hash, the weight, the generator's fingerprint and this module's own source, so an
@@ -44,7 +50,9 @@ from numpy.typing import NDArray
 
 from symbolic.codegen import FunctionSpec, banner_lines, c_source, layout, safe_label
 from symbolic.errors import SingularityError, StateError, WeightError
+from symbolic.backend import backend
 from symbolic.model import derive
+from symbolic.operators import chain_operators
 from symbolic.robot import RobotSpec
 
 from . import build, cache
@@ -117,19 +125,29 @@ class _Weight(NamedTuple):
     rate: Callable[[ca.SX], ca.SX]
 
 
-def _weight(weight: str, H: ca.SX, Hdot: ca.SX, nv: int, k: ca.SX) -> _Weight:
-    """W⁻¹· and Ẇ· for a named weight, W built from the controller model's H (Ẇ from its Ḣ)."""
+def _weight(weight: str, H: ca.SX, Hdot_times: Callable[[ca.SX], ca.SX], nv: int, k: ca.SX) -> _Weight:
+    """W⁻¹· and Ẇ· for a named weight, W built from the controller model's H and Ẇ from
+    ``Hdot_times`` (Y ↦ Ḣ Y: the model's Ḣ matrix, or :mod:`symbolic.operators`' sweep)."""
+    n = H.shape[0]
+
+    def split(Y: ca.SX) -> tuple[ca.SX, ca.SX]:
+        """Ḣ [Y_v; 0] and Ḣ [0; Y_t]."""
+        c = Y.shape[1]
+        return (Hdot_times(ca.vertcat(Y[:nv, :], ca.SX.zeros(n - nv, c))),
+                Hdot_times(ca.vertcat(ca.SX.zeros(nv, c), Y[nv:, :])))
+
     if weight == "identity":
         return _Weight(lambda X: X, lambda Y: ca.SX.zeros(Y.shape))
     if weight == "inertia":
-        return _Weight(_ldl(H), lambda Y: Hdot @ Y)
+        return _Weight(_ldl(H), Hdot_times)
     if weight == "scaled":
         # Section 5.1.1: W = [[H_v, H_vt], [H_tv, k H_t]] (the paper's lower-left H_vt must be H_tv).
         W = ca.SX(H)
         W[nv:, nv:] = k * H[nv:, nv:]
 
         def rate(Y: ca.SX) -> ca.SX:
-            return ca.vertcat(Hdot[:nv, :] @ Y, Hdot[nv:, :nv] @ Y[:nv, :] + k * (Hdot[nv:, nv:] @ Y[nv:, :]))
+            a, b = split(Y)
+            return ca.vertcat(a[:nv, :] + b[:nv, :], a[nv:, :] + k * b[nv:, :])
 
         return _Weight(_ldl(W), rate)
     if weight == "selection":
@@ -138,7 +156,7 @@ def _weight(weight: str, H: ca.SX, Hdot: ca.SX, nv: int, k: ca.SX) -> _Weight:
         solve_t = _ldl(H[nv:, nv:])
         return _Weight(
             lambda X: ca.vertcat(ca.SX.zeros(nv, X.shape[1]), solve_t(X[nv:, :])),
-            lambda Y: ca.vertcat(ca.SX.zeros(nv, Y.shape[1]), Hdot[nv:, nv:] @ Y[nv:, :]),
+            lambda Y: ca.vertcat(ca.SX.zeros(nv, Y.shape[1]), split(Y)[1][nv:, :]),
         )
     raise WeightError(f"no generated law for weight {weight!r}; generated weights: {', '.join(GENERATED_WEIGHTS)}")
 
@@ -168,6 +186,37 @@ def _condition_number(M: ca.SX) -> ca.SX:
     return ca.if_else(p > 0, (q + 2 * p * ca.cos(phi)) / (q + 2 * p * ca.cos(phi + 2 * math.pi / 3)), 1.0)
 
 
+class _LawModel(NamedTuple):
+    """What the law reads of the controller's model: H, g, x, J, J̇ and the maps v ↦ C(q, q̇) v, Y ↦ Ḣ Y."""
+
+    H: ca.SX
+    g: ca.SX
+    x: ca.SX
+    J: ca.SX
+    Jdot: ca.SX
+    C_times: Callable[[ca.SX], ca.SX]
+    Hdot_times: Callable[[ca.SX], ca.SX]
+
+
+def _law_model(spec: RobotSpec, sm: Any) -> _LawModel:
+    """The model's matrices, or for a planar robot the same quantities by :mod:`symbolic.operators`'
+    sweeps along the chain (a third fewer operations in the whole law, the same values to rounding)."""
+    if spec.kind != "planar":
+        return _LawModel(sm.H, sm.g, sm.x, sm.J, sm.Jdot, lambda v: sm.C @ v, lambda Y: sm.Hdot @ Y)
+    n = spec.n
+    op = chain_operators(spec, [sm.q[i] for i in range(n)], [sm.dq[i] for i in range(n)], backend("casadi"))
+
+    def rows(M: list[list[Any]]) -> ca.SX:
+        return ca.vertcat(*[ca.horzcat(*row) for row in M])
+
+    def columns(f: Callable[[list[Any]], list[Any]]) -> Callable[[ca.SX], ca.SX]:
+        return lambda Y: ca.horzcat(*[ca.vertcat(*f([Y[i, c] for i in range(n)])) for c in range(Y.shape[1])])
+
+    x, J, Jdot = op.tool()
+    return _LawModel(rows(op.inertia()), sm.g, ca.vertcat(*x), rows(J), rows(Jdot), columns(op.coriolis),
+                     columns(op.inertia_rate))
+
+
 _STEP_INPUTS = ("q", "dq", "dqc", "r", "dr", "ddr", "dphi", "ddphi", "Kp", "Kd", "Kn", "params")
 
 
@@ -195,11 +244,11 @@ def combined_law_functions(spec: RobotSpec, weight: str) -> list[tuple[ca.Functi
     params = ca.SX.sym("params", 4)
     k, T, measured, resync = params[0], params[1], params[2], params[3]
 
-    H, C, g, x, J, Jdot = sm.H, sm.C, sm.g, sm.x, sm.J, sm.Jdot
     if m not in GENERATED_TASK_SIZES:
         raise ValueError(f"the generated law is written for tasks of m in {GENERATED_TASK_SIZES} entries (a planar tool point "
                          f"or a spatial one), got m = {m}; a pose task's orientation error is the NumPy controllers'")
-    W = _weight(weight, H, sm.Hdot, nv, k)
+    H, g, x, J, Jdot, C_times, Hdot_times = _law_model(spec, sm)
+    W = _weight(weight, H, Hdot_times, nv, k)
     B = W.solve(J.T)  # W⁻¹Jᵀ (n, m)
     M = J @ B
     Minv = _ldl(M)(ca.SX.eye(m))
@@ -227,7 +276,7 @@ def combined_law_functions(spec: RobotSpec, weight: str) -> list[tuple[ca.Functi
     ddq_c = Jpinv @ (ddx_c - Jdot @ dq) + N_times(Phi_less_Ndot_dq)  # Eq. 4
     mixed = ca.vertcat(dqc[:nv], dq[nv:])
     v = ca.if_else(measured == 1, dq, ca.if_else(measured == 2, mixed, dqc))
-    tau = H @ ddq_c + C @ v + g  # Eqs. 10 (arm rows) and 24
+    tau = H @ ddq_c + C_times(v) + g  # Eqs. 10 (arm rows) and 24
     dqc_next = ca.if_else(resync, dq, dqc) + T * ddq_c
 
     step = ca.Function(
@@ -238,9 +287,12 @@ def combined_law_functions(spec: RobotSpec, weight: str) -> list[tuple[ca.Functi
         ["ddq_c", "tau", "dqc_next", "e", "x", "kappa"],
         {"cse": True},
     )
-    # The projection keeps N and Ṅ as matrices, Ṅ by CasADi's forward derivative of N along q̇
-    # (jtimes): the step's closed form above is tested against it, an independent route.
-    N = ca.SX.eye(n) - Jpinv @ J
+    # The projection keeps N and Ṅ as matrices, from the model's own H and J (not the sweeps),
+    # Ṅ by CasADi's forward derivative of N along q̇ (jtimes): the step's closed form above is
+    # tested against it, an independent route.
+    Bm = _weight(weight, sm.H, lambda Y: sm.Hdot @ Y, nv, k).solve(sm.J.T)
+    Jpinv = Bm @ _ldl(sm.J @ Bm)(ca.SX.eye(m))
+    N = ca.SX.eye(n) - Jpinv @ sm.J
     Ndot = ca.reshape(ca.jtimes(ca.vec(N), q, dq), n, n)
     projection = ca.Function(
         "combined_projection",

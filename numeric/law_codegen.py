@@ -124,7 +124,7 @@ def velocity_law_functions(spec: RobotSpec, weight: str) -> list[tuple[ca.Functi
     Kp = ca.SX.sym("Kp", m, m)  # row-major in: the transpose is the matrix (numeric.controller_codegen)
     params = ca.SX.sym("params", 1)
     x, J = sm.x, sm.J
-    W = _weight(weight, sm.H, sm.Hdot, nv, params[0])  # only W⁻¹· is used: W̊ (and q̇) never enter
+    W = _weight(weight, sm.H, lambda Y: sm.Hdot @ Y, nv, params[0])  # only W⁻¹· is used: W̊ (and q̇) never enter
     B = W.solve(J.T)
     M = J @ B
     Jpinv = B @ _ldl(M)(ca.SX.eye(m))  # Eq. 5
@@ -157,7 +157,7 @@ def fixed_arm_law_functions(spec: RobotSpec, arm_weight: str) -> list[tuple[ca.F
     H, C, g, x, J, Jdot, Hdot = ca.substitute([sm.H, sm.C, sm.g, sm.x, sm.J, sm.Jdot, sm.Hdot], [dq], [dq0])
     Ht, Jt, Jdot_t, Hdot_t = H[nv:, nv:], J[:, nv:], Jdot[:, nv:], Hdot[nv:, nv:]
     dqt = dq[nv:]
-    W = _weight("identity" if arm_weight == "identity" else "inertia", Ht, Hdot_t, 0, ca.SX(1.0))
+    W = _weight("identity" if arm_weight == "identity" else "inertia", Ht, lambda Y: Hdot_t @ Y, 0, ca.SX(1.0))
     B = W.solve(Jt.T)
     M = Jt @ B
     Minv = _ldl(M)(ca.SX.eye(m))
