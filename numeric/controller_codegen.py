@@ -18,17 +18,20 @@ The step never forms N or Ṅ: it applies them to vectors, N w = w − J#(J w) a
 form, Ṅ = −(J̇# J + J# J̇) with J̇# from Ḃ = W⁻¹(J̇ᵀ − Ẇ B), B = W⁻¹Jᵀ, Ẇ from the model's Ḣ, at the
 cost of one more solve with W's factor (CasADi's forward derivative of N through the
 factorisation took 1,500 operations more, 4,089 against 2,547, for the paper robot's scaled
-weight). The ``projection`` function keeps Ṅ as that forward derivative (``jtimes``) of N built
-from the model's own matrices, an independent route the tests hold the step's closed form to, as
-they hold both to :mod:`numeric.projectors` and to central differences. W⁻¹Jᵀ comes from a
-symbolic LDLᵀ factorisation (no square roots, no pivoting: W is symmetric positive definite for
-the generated weights, and H_t for the selection weight).
+weight); and since N N = N and N J# = 0 (the identities the paper uses to derive Eq. 16),
+Eq. 4's N(Φ − Ṅ q̇) is applied as N(φ̈ − Ḃ s + K_n N u), u = φ̇ − q̇, with N once. The
+``projection`` function keeps Ṅ as that forward derivative (``jtimes``) of N built from the
+model's own matrices, an independent route the tests hold the step's closed form to, as they
+hold both to :mod:`numeric.projectors` and to central differences. W⁻¹Jᵀ comes from a symbolic
+LDLᵀ factorisation (no square roots, no pivoting: W is symmetric positive definite for the
+generated weights, and H_t for the selection weight).
 
 The step never forms C or Ḣ either: it applies them (v ↦ C v, Y ↦ Ḣ Y). For a planar robot it
-takes H, x, J, J̇ and both products from :mod:`symbolic.operators`' sweeps along the chain,
-the same values to rounding at fewer operations (the paper robot's scaled weight: 2,547 → 1,811;
-its step then costs about 0.85 µs on this project's 2-core machine, against MuJoCo's 5.3 µs
-step of the plant); a spatial robot's law applies its model's matrices.
+takes H, x, J, J̇ and both products from :mod:`symbolic.operators`' sweeps along the chain, the
+same values to rounding at fewer operations. For the paper robot's scaled weight the step is
+1,695 operations (2,547 with the model's matrices and N applied twice) and its C runs in about
+0.8 µs on this project's 2-core machine (1.04 µs before), against MuJoCo's 5.3 µs step of the
+plant. A spatial robot's law applies its model's matrices.
 
 The C file is written to the private cache (:mod:`numeric.cache`) in an entry keyed by the
 robot's content hash, the weight, the generator's fingerprint and this module's own source, so an
@@ -258,22 +261,19 @@ def combined_law_functions(spec: RobotSpec, weight: str) -> list[tuple[ca.Functi
     def N_times(w: ca.SX) -> ca.SX:
         return w - Jpinv @ (J @ w)  # Eq. 6, N w without N
 
-    def N_and_Ndot_times(w: ca.SX) -> tuple[ca.SX, ca.SX]:
-        # N w and Ṅ w, Ṅ = −(J̇# J + J# J̇) with J̇# = (Ḃ − J# Ṁ) M⁻¹, Ḃ = W⁻¹(J̇ᵀ − Ẇ B) and
-        # Ṁ = J̇ B + J Ḃ: with s = M⁻¹ J w and p = B s = J# J w, N w = w − p and
-        # Ṅ w = J# (J Ḃs − J̇ N w) − Ḃs, one more solve with W's factor.
-        s = Minv @ (J @ w)
-        p = B @ s
-        Nw = w - p
-        Bdot_s = W.solve(Jdot.T @ s - W.rate(p))
-        return Nw, Jpinv @ (J @ Bdot_s - Jdot @ Nw) - Bdot_s
-
     e = r - x
     ddx_c = ddr + Kd.T @ (dr - J @ dq) + Kp.T @ e  # Eq. 7
-    # Eq. 8's Φ less Eq. 4's Ṅ q̇, with N and Ṅ applied once to φ̇ − q̇ (they are linear).
-    Nu, Ndot_u = N_and_Ndot_times(dphi - dq)
-    Phi_less_Ndot_dq = N_times(ddphi) + Ndot_u + Kn.T @ Nu
-    ddq_c = Jpinv @ (ddx_c - Jdot @ dq) + N_times(Phi_less_Ndot_dq)  # Eq. 4
+    # Eq. 4's N(Φ − Ṅ q̇) with Eq. 8's Φ = N φ̈ + Ṅ φ̇ + K_n N u, u = φ̇ − q̇, is
+    # N(φ̈ + Ṅ u + K_n N u) by N N = N. Ṅ = −(J̇# J + J# J̇) with J̇# = (Ḃ − J# Ṁ) M⁻¹,
+    # Ḃ = W⁻¹(J̇ᵀ − Ẇ B) and Ṁ = J̇ B + J Ḃ gives, with s = M⁻¹ J u and p = B s = J# J u,
+    # Ṅ u = J#(J Ḃs − J̇ N u) − Ḃs, and N J# = 0 leaves N Ṅ u = −N Ḃs: one more solve with
+    # W's factor, and N applied once.
+    u = dphi - dq
+    s = Minv @ (J @ u)
+    p = B @ s
+    Nu = u - p  # ė_n of Eq. 8
+    Bdot_s = W.solve(Jdot.T @ s - W.rate(p))
+    ddq_c = Jpinv @ (ddx_c - Jdot @ dq) + N_times(ddphi - Bdot_s + Kn.T @ Nu)  # Eq. 4
     mixed = ca.vertcat(dqc[:nv], dq[nv:])
     v = ca.if_else(measured == 1, dq, ca.if_else(measured == 2, mixed, dqc))
     tau = H @ ddq_c + C_times(v) + g  # Eqs. 10 (arm rows) and 24
