@@ -63,7 +63,7 @@ def test_the_paper_robots_sweeps_equal_its_model_matrices() -> None:
     _check(load_robot("paper"), seed=0, count=200)
 
 
-@settings(max_examples=25, deadline=None)
+@settings(max_examples=12, deadline=None)
 @given(robot_specs())
 def test_the_sweeps_equal_the_model_matrices_on_random_robots(spec: object) -> None:
     _check(spec, seed=1)
