@@ -51,9 +51,9 @@ import casadi as ca
 import numpy as np
 from numpy.typing import NDArray
 
+from symbolic.backend import backend
 from symbolic.codegen import FunctionSpec, banner_lines, c_source, layout, safe_label
 from symbolic.errors import SingularityError, StateError, WeightError
-from symbolic.backend import backend
 from symbolic.model import derive
 from symbolic.operators import chain_operators
 from symbolic.robot import RobotSpec
@@ -164,6 +164,23 @@ def _weight(weight: str, H: ca.SX, Hdot_times: Callable[[ca.SX], ca.SX], nv: int
     raise WeightError(f"no generated law for weight {weight!r}; generated weights: {', '.join(GENERATED_WEIGHTS)}")
 
 
+class _Pseudoinverse(NamedTuple):
+    """Eq. 5's J# = B M⁻¹ with B = W⁻¹Jᵀ and M = J B, each piece kept for the laws that reuse it."""
+
+    B: ca.SX
+    M: ca.SX
+    Minv: ca.SX
+    Jpinv: ca.SX
+
+
+def _pseudoinverse(W: _Weight, J: ca.SX) -> _Pseudoinverse:
+    """J's W-weighted pseudoinverse (Eq. 5), M inverted by its own LDLᵀ factor."""
+    B = W.solve(J.T)
+    M = J @ B
+    Minv = _ldl(M)(ca.SX.eye(J.shape[0]))
+    return _Pseudoinverse(B, M, Minv, B @ Minv)
+
+
 def _condition_number(M: ca.SX) -> ca.SX:
     """κ of a symmetric positive definite 2 × 2 or 3 × 3 SX matrix, in closed form.
 
@@ -203,7 +220,7 @@ class _LawModel(NamedTuple):
 
 def _law_model(spec: RobotSpec, sm: Any) -> _LawModel:
     """The model's matrices, or for a planar robot the same quantities by :mod:`symbolic.operators`'
-    sweeps along the chain (a third fewer operations in the whole law, the same values to rounding)."""
+    sweeps along the chain (29 % fewer operations in the whole law, the same values to rounding)."""
     if spec.kind != "planar":
         return _LawModel(sm.H, sm.g, sm.x, sm.J, sm.Jdot, lambda v: sm.C @ v, lambda Y: sm.Hdot @ Y)
     n = spec.n
@@ -252,10 +269,7 @@ def combined_law_functions(spec: RobotSpec, weight: str) -> list[tuple[ca.Functi
                          f"or a spatial one), got m = {m}; a pose task's orientation error is the NumPy controllers'")
     H, g, x, J, Jdot, C_times, Hdot_times = _law_model(spec, sm)
     W = _weight(weight, H, Hdot_times, nv, k)
-    B = W.solve(J.T)  # W⁻¹Jᵀ (n, m)
-    M = J @ B
-    Minv = _ldl(M)(ca.SX.eye(m))
-    Jpinv = B @ Minv  # Eq. 5
+    B, M, Minv, Jpinv = _pseudoinverse(W, J)  # Eq. 5, B = W⁻¹Jᵀ (n, m)
     kappa = _condition_number(M)  # so that the binding can apply numeric.projectors' singularity policy
 
     def N_times(w: ca.SX) -> ca.SX:
@@ -290,8 +304,7 @@ def combined_law_functions(spec: RobotSpec, weight: str) -> list[tuple[ca.Functi
     # The projection keeps N and Ṅ as matrices, from the model's own H and J (not the sweeps),
     # Ṅ by CasADi's forward derivative of N along q̇ (jtimes): the step's closed form above is
     # tested against it, an independent route.
-    Bm = _weight(weight, sm.H, lambda Y: sm.Hdot @ Y, nv, k).solve(sm.J.T)
-    Jpinv = Bm @ _ldl(sm.J @ Bm)(ca.SX.eye(m))
+    Jpinv = _pseudoinverse(_weight(weight, sm.H, lambda Y: sm.Hdot @ Y, nv, k), sm.J).Jpinv
     N = ca.SX.eye(n) - Jpinv @ sm.J
     Ndot = ca.reshape(ca.jtimes(ca.vec(N), q, dq), n, n)
     projection = ca.Function(

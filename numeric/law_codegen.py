@@ -53,7 +53,7 @@ from symbolic.robot import RobotSpec
 
 from . import build, cache
 from .control_laws import Gains, Reference
-from .controller_codegen import GENERATED_WEIGHTS, _ldl, _weight
+from .controller_codegen import GENERATED_WEIGHTS, _pseudoinverse, _weight
 from .projectors import MAX_CONDITION, check_max_condition
 
 __all__ = [
@@ -125,9 +125,7 @@ def velocity_law_functions(spec: RobotSpec, weight: str) -> list[tuple[ca.Functi
     params = ca.SX.sym("params", 1)
     x, J = sm.x, sm.J
     W = _weight(weight, sm.H, lambda Y: sm.Hdot @ Y, nv, params[0])  # only W⁻¹· is used: W̊ (and q̇) never enter
-    B = W.solve(J.T)
-    M = J @ B
-    Jpinv = B @ _ldl(M)(ca.SX.eye(m))  # Eq. 5
+    _, M, _, Jpinv = _pseudoinverse(W, J)  # Eq. 5
     e = r - x
     dq_c = Jpinv @ (dr + Kp.T @ e) + (dphi - Jpinv @ (J @ dphi))  # Eq. 23, N φ̇ = φ̇ − J#(J φ̇)
     step = ca.Function("velocity_step", [q, r, dr, dphi, ca.vec(Kp), params], [dq_c, e, x, _kappa(M)],
@@ -158,10 +156,7 @@ def fixed_arm_law_functions(spec: RobotSpec, arm_weight: str) -> list[tuple[ca.F
     Ht, Jt, Jdot_t, Hdot_t = H[nv:, nv:], J[:, nv:], Jdot[:, nv:], Hdot[nv:, nv:]
     dqt = dq[nv:]
     W = _weight("identity" if arm_weight == "identity" else "inertia", Ht, lambda Y: Hdot_t @ Y, 0, ca.SX(1.0))
-    B = W.solve(Jt.T)
-    M = Jt @ B
-    Minv = _ldl(M)(ca.SX.eye(m))
-    Jpinv = B @ Minv  # Eq. 5 on the arm
+    B, M, Minv, Jpinv = _pseudoinverse(W, Jt)  # Eq. 5 on the arm
 
     def N_times(w: ca.SX) -> ca.SX:
         return w - Jpinv @ (Jt @ w)  # Eq. 6
